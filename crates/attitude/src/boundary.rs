@@ -1,0 +1,223 @@
+//! Boundary matching for any odd order `n = 2k + 1` (Section IV.D for `n = 5`, IV.E for
+//! `n = 7`, generalised): the control points such that the curve starts at `q0` with the
+//! body rate and its time derivatives up to order `k - 1` (rate, acceleration, jerk, ...),
+//! and ends at `qf` with those at `t_f`, for a given speed law.
+//!
+//! Derivation (replacing Eqs. 25-28 and 33-35, which carry factor and index errors):
+//!
+//! * **Start.** `beta_{m,n}(tau) = C(n,m) tau^m + O(tau^{m+1})`, so the `tau^m` Taylor
+//!   coefficient of `q0^{-1} q(tau) = E_1 E_2 ... E_n` involves `omega_1..omega_m` only and is
+//!   affine in `omega_m`: `[C(n,m) omega_m / 2, 0]` plus terms of `E_1..E_{m-1}`. The target
+//!   coefficients follow from `r_t = 1/2 r [omega(t), 0]` (Eq. 3) expanded in `t`, composed
+//!   with `t(tau)` from the speed law (Eq. 19). The vector part gives `omega_m`; the scalar
+//!   part is satisfied identically. For `m = 1` this is `omega_1 = omega(0) / (n lambda(0))`
+//!   (Eq. 25 prints `1/(10 lambda(0))` for `n = 5`: the full-angle reading, errata item 4).
+//! * **End.** With `sigma = 1 - tau`, `exp(omega_i beta_i) = exp(omega_i) exp(-omega_i
+//!   beta_{n-i+1}(sigma))`, and moving every `exp(omega_j)` to the left,
+//!   `qf^{-1} q = G_1 ... G_n`, `G_i = exp(-nu_i beta_{n-i+1}(sigma))`,
+//!   `nu_i = S_i^{-1} omega_i S_i` (rotated), `S_i = exp(omega_{i+1}) ... exp(omega_n)`.
+//!   The same affine solve in `sigma` gives `nu_n, nu_{n-1}, ..., nu_{n-k+1}`, hence the
+//!   `omega`s from the end. (For `n = 5` this is Eq. 28 with `Om~_5` in place of the
+//!   printed `Om~_1`, errata item 5.)
+//! * **Middle.** `omega_{k+1} = log(q~_k^{-1} q~_{k+1})` closes the rotation (Eq. 31), so
+//!   `q(1) = qf` exactly.
+use crate::bernstein::{binom, cumulative_power_coefficients};
+use crate::exp_log::{exp, log};
+use crate::{AttitudeError, Quat, QuatBezier};
+use flatness_core::{series, FlatValue, Scalar};
+
+/// Attitude and body-rate derivatives at one end: `rates[j] = d^j omega / dt^j` in body axes
+/// (`rates[0]` the rate, `rates[1]` the angular acceleration, `rates[2]` the jerk, ...).
+#[derive(Debug, Clone, PartialEq)]
+pub struct BoundaryCondition<T> {
+    /// Attitude.
+    pub q: Quat<T>,
+    /// Body rate and its time derivatives.
+    pub rates: Vec<[T; 3]>,
+}
+
+fn qmul_series<T: Scalar>(a: &[Quat<T>], b: &[Quat<T>], len: usize) -> Vec<Quat<T>> {
+    let mut out = vec![Quat::<T>::zero(); len];
+    for (i, ai) in a.iter().enumerate().take(len) {
+        for (j, bj) in b.iter().enumerate().take(len - i) {
+            out[i + j] = out[i + j] + *ai * *bj;
+        }
+    }
+    out
+}
+
+/// Series of `exp(v beta(u))` for a fixed rotation vector `v` and a scalar series `beta`
+/// with `beta[0] = 0`: `cos(|v| beta / 2) + [v/|v|, 0] sin(|v| beta / 2)` expanded as
+/// `sum_p W^p beta^p / p!`, `W = [v/2, 0]`, `W^2 = -|v|^2/4`.
+fn exp_series<T: Scalar>(v: [T; 3], beta: &[T], len: usize) -> Vec<Quat<T>> {
+    let rho = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) * T::cst(0.25);
+    let half = T::cst(0.5);
+    let w = Quat::pure([v[0] * half, v[1] * half, v[2] * half]);
+    let mut out = vec![Quat::<T>::zero(); len];
+    let mut power = vec![T::zero(); len];
+    power[0] = T::one();
+    let mut coef = T::one(); // (-rho)^floor(p/2) / p!
+    for p in 0..len {
+        if p > 0 {
+            power = series::mul(&power, beta, len);
+            coef = coef * T::cst(1.0 / p as f64);
+            if p % 2 == 0 {
+                coef = -coef * rho;
+            }
+        }
+        for k in 0..len {
+            let term = if p % 2 == 0 {
+                Quat::real(coef * power[k])
+            } else {
+                w * (coef * power[k])
+            };
+            out[k] = out[k] + term;
+        }
+    }
+    out
+}
+
+/// Target series of `q_b^{-1} q` in the virtual argument measured from one end:
+/// `r_s = 1/2 r W(s)` with the body-rate series `w` (pure quaternions, direction of `s`),
+/// composed with `s(u)`, `ds/du = 1/lambda(u)`.
+fn target_series<T: Scalar>(w: &[Quat<T>], lambda: &[T], len: usize) -> Vec<Quat<T>> {
+    let mut r = vec![Quat::<T>::zero(); len];
+    r[0] = Quat::identity();
+    for m in 0..len.saturating_sub(1) {
+        let mut acc = Quat::<T>::zero();
+        for i in 0..=m {
+            if let Some(wl) = w.get(m - i) {
+                acc = acc + r[i] * *wl;
+            }
+        }
+        r[m + 1] = acc * T::cst(0.5 / (m + 1) as f64);
+    }
+    let s = series::time_of_virtual(lambda, len);
+    series::compose(&r, &s, len)
+}
+
+/// Control points of the order-`n` curve that meets `start` at `tau = 0` and `end` at
+/// `tau = 1` for the speed law with Taylor coefficients `lambda0` (about `tau = 0`) and
+/// `lambda1` (about `tau = 1`, in powers of `tau - 1`); each needs `k = (n-1)/2` entries
+/// and each end `k` rate derivatives. Generic over the scalar: differentiable in every input.
+pub fn match_boundary<T: Scalar>(
+    n: usize,
+    start: &BoundaryCondition<T>,
+    end: &BoundaryCondition<T>,
+    lambda0: &[T],
+    lambda1: &[T],
+) -> Result<QuatBezier<T>, AttitudeError> {
+    if n < 3 || n % 2 == 0 {
+        return Err(AttitudeError::BadOrder(n));
+    }
+    let k = (n - 1) / 2;
+    for bc in [start, end] {
+        if bc.rates.len() < k {
+            return Err(AttitudeError::MissingBoundaryRates {
+                order: n,
+                need: k,
+                got: bc.rates.len(),
+            });
+        }
+        if bc
+            .rates
+            .iter()
+            .take(k)
+            .flatten()
+            .any(|x| !x.re().is_finite())
+        {
+            return Err(AttitudeError::NotFinite("boundary rate"));
+        }
+    }
+    for (name, bc) in [("q0", start), ("qf", end)] {
+        let nn = bc.q.norm_sq().re().sqrt();
+        if !nn.is_finite() {
+            return Err(AttitudeError::NotFinite(name));
+        }
+        if (nn - 1.0).abs() > 1e-9 {
+            return Err(AttitudeError::NotUnit { name, norm: nn });
+        }
+    }
+    if lambda0.len() < k || lambda1.len() < k {
+        return Err(AttitudeError::Unmatchable(format!(
+            "need {k} Taylor coefficients of the speed law at each end"
+        )));
+    }
+    if !(lambda0[0].re() > 0.0) || !(lambda1[0].re() > 0.0) {
+        return Err(AttitudeError::Unmatchable(format!(
+            "speed law must be positive at both ends (lambda(0) = {}, lambda(1) = {})",
+            lambda0[0].re(),
+            lambda1[0].re()
+        )));
+    }
+    let len = k + 1;
+    let betas: Vec<Vec<T>> = (1..=k)
+        .map(|m| {
+            cumulative_power_coefficients(n, m)
+                .into_iter()
+                .take(len)
+                .map(T::cst)
+                .collect()
+        })
+        .collect();
+
+    // start: q0^{-1} q(tau)
+    let w0: Vec<Quat<T>> = (0..k)
+        .map(|l| Quat::pure(start.rates[l]) * T::cst(1.0 / factorial(l)))
+        .collect();
+    let d0 = target_series(&w0, &lambda0[..k], len);
+    let mut known = vec![Quat::<T>::zero(); len];
+    known[0] = Quat::identity();
+    let mut omega = vec![[T::zero(); 3]; n];
+    for m in 1..=k {
+        let diff = d0[m] - known[m];
+        let c = T::cst(2.0 / binom(n, m));
+        let v = [diff.x * c, diff.y * c, diff.z * c];
+        omega[m - 1] = v;
+        known = qmul_series(&known, &exp_series(v, &betas[m - 1], len), len);
+    }
+
+    // end: qf^{-1} q(1 - sigma), rates and speed law seen backwards
+    let wf: Vec<Quat<T>> = (0..k)
+        .map(|l| {
+            let sign = if l % 2 == 0 { -1.0 } else { 1.0 };
+            Quat::pure(end.rates[l]) * T::cst(sign / factorial(l))
+        })
+        .collect();
+    let lam_sigma: Vec<T> = lambda1[..k]
+        .iter()
+        .enumerate()
+        .map(|(j, &l)| if j % 2 == 0 { l } else { -l })
+        .collect();
+    let d1 = target_series(&wf, &lam_sigma, len);
+    let mut known = vec![Quat::<T>::zero(); len];
+    known[0] = Quat::identity();
+    let mut suffix = Quat::<T>::identity(); // S_i = exp(omega_{i+1}) ... exp(omega_n)
+    for m in 1..=k {
+        let i = n - m + 1;
+        let diff = d1[m] - known[m];
+        let c = T::cst(-2.0 / binom(n, m));
+        let nu = [diff.x * c, diff.y * c, diff.z * c];
+        known = qmul_series(
+            &exp_series([-nu[0], -nu[1], -nu[2]], &betas[m - 1], len),
+            &known,
+            len,
+        );
+        let w = suffix.rotate(nu);
+        omega[i - 1] = w;
+        suffix = exp(w) * suffix;
+    }
+
+    // middle: close the rotation (Eq. 31)
+    let mut qk = start.q;
+    for w in omega.iter().take(k) {
+        qk = qk * exp(*w);
+    }
+    let qk1 = end.q * suffix.conj();
+    omega[k] = log(qk.conj() * qk1)?;
+    QuatBezier::new(start.q, omega)
+}
+
+fn factorial(l: usize) -> f64 {
+    (1..=l).map(|x| x as f64).product()
+}
