@@ -60,7 +60,7 @@ fn exp_series<T: Scalar>(v: [T; 3], beta: &[T], len: usize) -> Vec<Quat<T>> {
     for p in 0..len {
         if p > 0 {
             power = series::mul(&power, beta, len);
-            coef = coef * T::cst(1.0 / p as f64);
+            coef *= T::cst(1.0 / p as f64);
             if p % 2 == 0 {
                 coef = -coef * rho;
             }
@@ -85,9 +85,9 @@ fn target_series<T: Scalar>(w: &[Quat<T>], lambda: &[T], len: usize) -> Vec<Quat
     r[0] = Quat::identity();
     for m in 0..len.saturating_sub(1) {
         let mut acc = Quat::<T>::zero();
-        for i in 0..=m {
+        for (i, ri) in r.iter().enumerate().take(m + 1) {
             if let Some(wl) = w.get(m - i) {
-                acc = acc + r[i] * *wl;
+                acc = acc + *ri * *wl;
             }
         }
         r[m + 1] = acc * T::cst(0.5 / (m + 1) as f64);
@@ -143,7 +143,8 @@ pub fn match_boundary<T: Scalar>(
             "need {k} Taylor coefficients of the speed law at each end"
         )));
     }
-    if !(lambda0[0].re() > 0.0) || !(lambda1[0].re() > 0.0) {
+    let positive = |x: f64| x > 0.0;
+    if !positive(lambda0[0].re()) || !positive(lambda1[0].re()) {
         return Err(AttitudeError::Unmatchable(format!(
             "speed law must be positive at both ends (lambda(0) = {}, lambda(1) = {})",
             lambda0[0].re(),

@@ -99,7 +99,11 @@ where
     D: InverseDynamics<f64, Flat = F::Value>,
 {
     law.check(params)?;
-    if taus.len() < 2 || taus.windows(2).any(|w| !(w[1] > w[0])) {
+    if taus.len() < 2
+        || taus
+            .windows(2)
+            .any(|w| w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater))
+    {
         return Err(CoreError::BadGrid(
             "need at least two strictly increasing tau".into(),
         ));
