@@ -1,1 +1,49 @@
-//! solvers
+//! # solvers
+//!
+//! Constrained nonlinear programming that knows no physics: the [`Nlp`] interface
+//! (objective, equalities, inequalities, bounds, Jacobian rows of a working set), a
+//! line-search [`Sqp`] method with damped BFGS and an l1 merit function, and two QP
+//! backends behind [`QpSolver`]: the dense dual active-set method of Goldfarb & Idnani
+//! and Clarabel's interior point.
+//!
+//! ```
+//! use nalgebra::DMatrix;
+//! use solvers::{Nlp, NlpDims, Sqp, SqpSettings, SolverError};
+//!
+//! /// min (x0 - 1)^2 + (x1 - 2)^2  s.t.  x0 + x1 <= 2
+//! struct P;
+//! impl Nlp for P {
+//!     fn dims(&self) -> NlpDims { NlpDims { n: 2, m_eq: 0, m_in: 1 } }
+//!     fn bounds(&self) -> (Vec<f64>, Vec<f64>) { (vec![f64::NEG_INFINITY; 2], vec![f64::INFINITY; 2]) }
+//!     fn eval(&mut self, x: &[f64], _: &mut [f64], c: &mut [f64]) -> Result<f64, SolverError> {
+//!         c[0] = 2.0 - x[0] - x[1];
+//!         Ok((x[0] - 1.0).powi(2) + (x[1] - 2.0).powi(2))
+//!     }
+//!     fn gradient(&mut self, x: &[f64], g: &mut [f64]) -> Result<(), SolverError> {
+//!         g[0] = 2.0 * (x[0] - 1.0);
+//!         g[1] = 2.0 * (x[1] - 2.0);
+//!         Ok(())
+//!     }
+//!     fn jacobian(&mut self, _: &[f64], rows: &[usize], _: &mut DMatrix<f64>, j: &mut DMatrix<f64>) -> Result<(), SolverError> {
+//!         for (i, _) in rows.iter().enumerate() { j[(i, 0)] = -1.0; j[(i, 1)] = -1.0; }
+//!         Ok(())
+//!     }
+//! }
+//! let r = Sqp::new(SqpSettings::default()).solve(&mut P, &[0.0, 0.0], None);
+//! assert!(r.status.is_converged());
+//! assert!((r.x[0] - 0.5).abs() < 1e-8 && (r.x[1] - 1.5).abs() < 1e-8);
+//! ```
+
+pub mod clarabel_qp;
+pub mod error;
+pub mod goldfarb_idnani;
+pub mod nlp;
+pub mod qp;
+pub mod sqp;
+
+pub use clarabel_qp::ClarabelQp;
+pub use error::SolverError;
+pub use goldfarb_idnani::GoldfarbIdnani;
+pub use nlp::{Nlp, NlpDims};
+pub use qp::{DenseQp, QpSolution, QpSolver};
+pub use sqp::{Iteration, KktResiduals, Observer, Sqp, SqpResult, SqpSettings, SqpStatus};

@@ -1,0 +1,555 @@
+//! A line-search SQP method for [`Nlp`]s with few variables and many inequalities.
+//!
+//! Each iteration solves the QP `min 1/2 d'Bd + g'd` s.t. `J_eq d + c_eq = 0`,
+//! `J_W d + c_W >= 0` (working set `W`), `lb <= x + d <= ub`, with `B` a Powell-damped BFGS
+//! approximation of the Lagrangian Hessian; an inconsistent QP is replaced by its elastic
+//! form (SLSQP's: constraints relaxed by `(1 - xi)`, `xi in [0, 1]` penalised). The step
+//! is accepted by backtracking on the l1 merit function
+//! `phi = f + mu (sum |c_eq| + sum max(0, -c_in))` over **all** inequality rows, so a
+//! screened working set never hides a violation.
+use crate::goldfarb_idnani::GoldfarbIdnani;
+use crate::nlp::Nlp;
+use crate::qp::{DenseQp, QpSolver};
+use crate::SolverError;
+use nalgebra::{DMatrix, DVector};
+use serde::{Deserialize, Serialize};
+
+/// How a solve ended.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum SqpStatus {
+    /// KKT conditions met to the tolerances.
+    Converged,
+    /// Iteration limit reached; the best iterate is returned.
+    MaxIterations,
+    /// The linearised constraints stay inconsistent (locally infeasible problem).
+    Infeasible,
+    /// The line search found no decrease along the SQP direction.
+    LineSearchFailure,
+    /// The QP subproblem failed.
+    QpFailure(String),
+    /// The problem's functions failed or returned non-finite values.
+    EvaluationError(String),
+}
+
+impl SqpStatus {
+    /// True for [`SqpStatus::Converged`].
+    pub fn is_converged(&self) -> bool {
+        matches!(self, SqpStatus::Converged)
+    }
+}
+
+/// KKT residuals at the returned point.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct KktResiduals {
+    /// `|grad f - J' y|_inf` with the QP multipliers.
+    pub stationarity: f64,
+    /// Largest constraint violation.
+    pub feasibility: f64,
+    /// Largest `|y_i c_i|`.
+    pub complementarity: f64,
+}
+
+/// One line of the iteration log, passed to an [`Observer`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Iteration {
+    /// Iteration number (from 0).
+    pub k: usize,
+    /// Objective.
+    pub f: f64,
+    /// KKT residuals at the iterate.
+    pub kkt: KktResiduals,
+    /// Accepted step length.
+    pub alpha: f64,
+    /// `|d|_inf`.
+    pub step: f64,
+    /// Working-set size.
+    pub working: usize,
+    /// Elastic mode was used.
+    pub elastic: bool,
+}
+
+/// Receives every iteration (progress bars, logs, tests).
+pub trait Observer {
+    /// Called after each QP solve with the iterate's data.
+    fn observe(&mut self, it: &Iteration);
+}
+
+impl<F: FnMut(&Iteration)> Observer for F {
+    fn observe(&mut self, it: &Iteration) {
+        self(it)
+    }
+}
+
+/// The result of [`Sqp::solve`]: status, best iterate, residuals and counts.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SqpResult {
+    /// How it ended.
+    pub status: SqpStatus,
+    /// The returned point (the last iterate if converged, else the best one seen).
+    pub x: Vec<f64>,
+    /// Objective at `x`.
+    pub f: f64,
+    /// KKT residuals at `x`.
+    pub kkt: KktResiduals,
+    /// Equality multipliers.
+    pub y_eq: Vec<f64>,
+    /// Inequality multipliers (zero outside the working set).
+    pub y_in: Vec<f64>,
+    /// SQP iterations.
+    pub iterations: usize,
+    /// Function evaluations (including line search).
+    pub evaluations: usize,
+    /// Jacobian evaluations.
+    pub jacobians: usize,
+}
+
+/// SQP settings (builder-style setters, like Clarabel's settings builder).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SqpSettings {
+    /// Iteration limit.
+    pub max_iter: usize,
+    /// Stationarity and complementarity tolerance (relative to `1 + |f|`).
+    pub tol: f64,
+    /// Feasibility tolerance.
+    pub feas_tol: f64,
+    /// Armijo constant of the line search.
+    pub armijo: f64,
+    /// Largest number of backtracking steps.
+    pub max_backtracks: usize,
+    /// Penalty of the elastic variable.
+    pub elastic_penalty: f64,
+}
+
+impl Default for SqpSettings {
+    fn default() -> Self {
+        Self {
+            max_iter: 200,
+            tol: 1e-8,
+            feas_tol: 1e-9,
+            armijo: 1e-4,
+            max_backtracks: 30,
+            elastic_penalty: 1e4,
+        }
+    }
+}
+
+impl SqpSettings {
+    /// Set the iteration limit.
+    pub fn max_iter(mut self, v: usize) -> Self {
+        self.max_iter = v;
+        self
+    }
+    /// Set the optimality tolerance.
+    pub fn tol(mut self, v: f64) -> Self {
+        self.tol = v;
+        self
+    }
+    /// Set the feasibility tolerance.
+    pub fn feas_tol(mut self, v: f64) -> Self {
+        self.feas_tol = v;
+        self
+    }
+}
+
+/// The SQP solver, generic over the QP backend.
+#[derive(Debug, Clone, Default)]
+pub struct Sqp<Q: QpSolver = GoldfarbIdnani> {
+    /// Settings.
+    pub settings: SqpSettings,
+    /// QP backend.
+    pub qp: Q,
+}
+
+struct Point {
+    x: DVector<f64>,
+    f: f64,
+    c_eq: DVector<f64>,
+    c_in: DVector<f64>,
+}
+
+fn violation(p: &Point) -> (f64, f64) {
+    let l1 = p.c_eq.iter().map(|v| v.abs()).sum::<f64>()
+        + p.c_in.iter().map(|v| (-v).max(0.0)).sum::<f64>();
+    let inf = p
+        .c_eq
+        .iter()
+        .map(|v| v.abs())
+        .chain(p.c_in.iter().map(|v| (-v).max(0.0)))
+        .fold(0.0, f64::max);
+    (l1, inf)
+}
+
+fn evaluate<P: Nlp>(
+    prob: &mut P,
+    x: &DVector<f64>,
+    m_eq: usize,
+    m_in: usize,
+) -> Result<Point, SolverError> {
+    let mut c_eq = DVector::zeros(m_eq);
+    let mut c_in = DVector::zeros(m_in);
+    let f = prob.eval(x.as_slice(), c_eq.as_mut_slice(), c_in.as_mut_slice())?;
+    if !f.is_finite() || c_eq.iter().chain(c_in.iter()).any(|v| !v.is_finite()) {
+        return Err(SolverError::NotFinite("objective or constraints"));
+    }
+    Ok(Point {
+        x: x.clone(),
+        f,
+        c_eq,
+        c_in,
+    })
+}
+
+impl Sqp<GoldfarbIdnani> {
+    /// SQP with the dense Goldfarb-Idnani QP solver and the given settings.
+    pub fn new(settings: SqpSettings) -> Self {
+        Self {
+            settings,
+            qp: GoldfarbIdnani::default(),
+        }
+    }
+}
+
+impl<Q: QpSolver> Sqp<Q> {
+    /// SQP with a chosen QP backend.
+    pub fn with_qp(settings: SqpSettings, qp: Q) -> Self {
+        Self { settings, qp }
+    }
+
+    /// Minimise `prob` from `x0` (projected onto the bounds).
+    pub fn solve<P: Nlp>(
+        &mut self,
+        prob: &mut P,
+        x0: &[f64],
+        mut observer: Option<&mut dyn Observer>,
+    ) -> SqpResult {
+        let dims = prob.dims();
+        let (n, m_eq, m_in) = (dims.n, dims.m_eq, dims.m_in);
+        let (lb, ub) = prob.bounds();
+        let s = self.settings.clone();
+        let fail = |status: SqpStatus, x: Vec<f64>| SqpResult {
+            status,
+            f: f64::NAN,
+            kkt: KktResiduals::default(),
+            y_eq: vec![0.0; m_eq],
+            y_in: vec![0.0; m_in],
+            x,
+            iterations: 0,
+            evaluations: 0,
+            jacobians: 0,
+        };
+        if x0.len() != n || lb.len() != n || ub.len() != n {
+            return fail(
+                SqpStatus::EvaluationError(format!("x0 has {} entries, problem has {n}", x0.len())),
+                x0.to_vec(),
+            );
+        }
+        if x0.iter().any(|v| !v.is_finite()) {
+            return fail(
+                SqpStatus::EvaluationError("non-finite starting point".into()),
+                x0.to_vec(),
+            );
+        }
+        let clamp = |x: &DVector<f64>| {
+            DVector::from_iterator(n, (0..n).map(|i| x[i].clamp(lb[i], ub[i].max(lb[i]))))
+        };
+        let mut x = clamp(&DVector::from_column_slice(x0));
+        let mut evals = 0usize;
+        let mut jacs = 0usize;
+        let mut cur = match evaluate(prob, &x, m_eq, m_in) {
+            Ok(p) => p,
+            Err(e) => return fail(SqpStatus::EvaluationError(e.to_string()), x0.to_vec()),
+        };
+        evals += 1;
+        let mut b = DMatrix::<f64>::identity(n, n);
+        let mut mu = 1.0f64;
+        let mut y_in_full = vec![0.0; m_in];
+        let mut y_eq = vec![0.0; m_eq];
+        let mut prev: Option<(DVector<f64>, DVector<f64>)> = None; // (x, grad L) for BFGS
+        let mut best: Option<(Vec<f64>, f64, f64, KktResiduals)> = None;
+        let mut g = DVector::zeros(n);
+        let mut status = SqpStatus::MaxIterations;
+        let mut kkt = KktResiduals::default();
+        let mut iterations = 0;
+        let mut bounds_rows: Vec<(usize, f64)> = Vec::new(); // (var, sign) for finite bounds
+        for i in 0..n {
+            if lb[i].is_finite() {
+                bounds_rows.push((i, 1.0));
+            }
+            if ub[i].is_finite() {
+                bounds_rows.push((i, -1.0));
+            }
+        }
+        for k in 0..s.max_iter {
+            iterations = k + 1;
+            // working set: screened rows, plus violated rows and rows with multipliers
+            let mut work = prob.working_set(x.as_slice(), cur.c_in.as_slice());
+            let mut inw = vec![false; m_in];
+            for &r in &work {
+                if r < m_in {
+                    inw[r] = true;
+                }
+            }
+            work.retain(|&r| r < m_in);
+            for r in 0..m_in {
+                if !inw[r] && (y_in_full[r] > 0.0 || cur.c_in[r] < 0.0) {
+                    inw[r] = true;
+                    work.push(r);
+                }
+            }
+            work.sort_unstable();
+            work.dedup();
+            let mw = work.len();
+            let mut j_eq = DMatrix::zeros(m_eq, n);
+            let mut j_w = DMatrix::zeros(mw, n);
+            if let Err(e) = prob
+                .gradient(x.as_slice(), g.as_mut_slice())
+                .and_then(|_| prob.jacobian(x.as_slice(), &work, &mut j_eq, &mut j_w))
+            {
+                status = SqpStatus::EvaluationError(e.to_string());
+                break;
+            }
+            jacs += 1;
+            if g.iter()
+                .chain(j_eq.iter())
+                .chain(j_w.iter())
+                .any(|v| !v.is_finite())
+            {
+                status = SqpStatus::EvaluationError("non-finite gradient or Jacobian".into());
+                break;
+            }
+            // BFGS update with the multipliers of the last QP (Powell damping)
+            let y_w_prev = DVector::from_iterator(mw, work.iter().map(|&r| y_in_full[r]));
+            let grad_l = &g
+                - j_eq.transpose() * DVector::from_column_slice(&y_eq)
+                - j_w.transpose() * &y_w_prev;
+            if let Some((xp, glp)) = &prev {
+                let sv = &x - xp;
+                let yv = &grad_l - glp;
+                let bs = &b * &sv;
+                let sbs = sv.dot(&bs);
+                let sy = sv.dot(&yv);
+                if sbs > 1e-300 && sv.norm() > 0.0 {
+                    let theta = if sy >= 0.2 * sbs {
+                        1.0
+                    } else {
+                        0.8 * sbs / (sbs - sy)
+                    };
+                    let r = &yv * theta + &bs * (1.0 - theta);
+                    let sr = sv.dot(&r);
+                    if sr > 1e-300 {
+                        b = &b - (&bs * bs.transpose()) / sbs + (&r * r.transpose()) / sr;
+                        b = (&b + b.transpose()) * 0.5;
+                    }
+                }
+            }
+            // QP: working rows, then bound rows
+            let nb = bounds_rows.len();
+            let build = |elastic: bool| -> DenseQp {
+                let nv = if elastic { n + 1 } else { n };
+                let mut gq = DMatrix::zeros(nv, nv);
+                gq.view_mut((0, 0), (n, n)).copy_from(&b);
+                let mut c = DVector::zeros(nv);
+                c.rows_mut(0, n).copy_from(&g);
+                let extra = if elastic { 2 } else { 0 };
+                let mut a_in = DMatrix::zeros(mw + nb + extra, nv);
+                let mut b_in = DVector::zeros(mw + nb + extra);
+                let mut a_eq = DMatrix::zeros(m_eq, nv);
+                a_eq.view_mut((0, 0), (m_eq, n)).copy_from(&j_eq);
+                let mut b_eq = -&cur.c_eq;
+                for (i, &r) in work.iter().enumerate() {
+                    a_in.view_mut((i, 0), (1, n)).copy_from(&j_w.row(i));
+                    b_in[i] = -cur.c_in[r];
+                    if elastic && cur.c_in[r] < 0.0 {
+                        // J d + c (1 - xi) >= 0
+                        a_in[(i, n)] = -cur.c_in[r];
+                    }
+                }
+                for (i, &(v, sg)) in bounds_rows.iter().enumerate() {
+                    a_in[(mw + i, v)] = sg;
+                    b_in[mw + i] = if sg > 0.0 { lb[v] - x[v] } else { x[v] - ub[v] };
+                }
+                if elastic {
+                    gq[(n, n)] = s.elastic_penalty;
+                    for i in 0..m_eq {
+                        a_eq[(i, n)] = cur.c_eq[i];
+                    }
+                    b_eq = -&cur.c_eq;
+                    a_in[(mw + nb, n)] = 1.0;
+                    b_in[mw + nb] = 0.0;
+                    a_in[(mw + nb + 1, n)] = -1.0;
+                    b_in[mw + nb + 1] = -1.0;
+                    c[n] = 0.0;
+                }
+                DenseQp {
+                    g: gq,
+                    c,
+                    a_eq,
+                    b_eq,
+                    a_in,
+                    b_in,
+                }
+            };
+            let mut elastic = false;
+            let sol = match self.qp.solve(&build(false)) {
+                Ok(sol) => sol,
+                Err(SolverError::QpInfeasible) | Err(SolverError::QpFailed(_)) => {
+                    elastic = true;
+                    match self.qp.solve(&build(true)) {
+                        Ok(sol) => sol,
+                        Err(e) => {
+                            status = SqpStatus::QpFailure(e.to_string());
+                            break;
+                        }
+                    }
+                }
+                Err(e) => {
+                    status = SqpStatus::QpFailure(e.to_string());
+                    break;
+                }
+            };
+            let d = sol.x.rows(0, n).into_owned();
+            let xi = if elastic { sol.x[n] } else { 0.0 };
+            y_eq = sol.y_eq.iter().copied().collect();
+            y_in_full.iter_mut().for_each(|v| *v = 0.0);
+            for (i, &r) in work.iter().enumerate() {
+                y_in_full[r] = sol.y_in[i];
+            }
+            // KKT residuals at x with the new multipliers
+            let mut res =
+                &g - j_eq.transpose() * &sol.y_eq - j_w.transpose() * sol.y_in.rows(0, mw);
+            for (i, &(v, sg)) in bounds_rows.iter().enumerate() {
+                res[v] -= sg * sol.y_in[mw + i];
+            }
+            let (_, feas) = violation(&cur);
+            let mut compl = 0.0f64;
+            for (i, &r) in work.iter().enumerate() {
+                compl = compl.max((sol.y_in[i] * cur.c_in[r]).abs());
+            }
+            for (i, &(v, sg)) in bounds_rows.iter().enumerate() {
+                let slack = if sg > 0.0 { x[v] - lb[v] } else { ub[v] - x[v] };
+                compl = compl.max((sol.y_in[mw + i] * slack).abs());
+            }
+            kkt = KktResiduals {
+                stationarity: res.amax(),
+                feasibility: feas,
+                complementarity: compl,
+            };
+            let scale = 1.0 + cur.f.abs();
+            let step = d.amax();
+            let better = best.as_ref().is_none_or(|bst| {
+                if feas <= s.feas_tol {
+                    bst.2 > s.feas_tol || cur.f < bst.1
+                } else {
+                    bst.2 > s.feas_tol && feas < bst.2
+                }
+            });
+            if better {
+                best = Some((x.as_slice().to_vec(), cur.f, feas, kkt));
+            }
+            let converged = feas <= s.feas_tol
+                && !elastic
+                && ((kkt.stationarity <= s.tol * scale && kkt.complementarity <= s.tol * scale)
+                    || step <= 1e-14 * (1.0 + x.amax()));
+            if let Some(obs) = observer.as_deref_mut() {
+                obs.observe(&Iteration {
+                    k,
+                    f: cur.f,
+                    kkt,
+                    alpha: f64::NAN,
+                    step,
+                    working: mw,
+                    elastic,
+                });
+            }
+            if converged {
+                status = SqpStatus::Converged;
+                break;
+            }
+            if elastic && xi > 1.0 - 1e-9 && step <= 1e-12 * (1.0 + x.amax()) {
+                status = SqpStatus::Infeasible;
+                break;
+            }
+            // penalty parameter for the l1 merit function
+            let ymax = sol
+                .y_eq
+                .iter()
+                .chain(sol.y_in.rows(0, mw).iter())
+                .fold(0.0f64, |a, v| a.max(v.abs()));
+            if mu < 1.1 * ymax {
+                mu = 1.5 * ymax;
+            }
+            let (v1, _) = violation(&cur);
+            let phi0 = cur.f + mu * v1;
+            let dd = g.dot(&d) - mu * v1 * (1.0 - xi);
+            // Lagrangian gradient at x with the new multipliers (for the next BFGS update)
+            let grad_l_new =
+                &g - j_eq.transpose() * &sol.y_eq - j_w.transpose() * sol.y_in.rows(0, mw);
+            let mut alpha = 1.0;
+            let mut accepted = None;
+            for _ in 0..s.max_backtracks {
+                let xt = clamp(&(&x + &d * alpha));
+                let pt = match evaluate(prob, &xt, m_eq, m_in) {
+                    Ok(p) => p,
+                    Err(_) => {
+                        alpha *= 0.1;
+                        evals += 1;
+                        continue;
+                    }
+                };
+                evals += 1;
+                let (vt, _) = violation(&pt);
+                let phit = pt.f + mu * vt;
+                if phit <= phi0 + s.armijo * alpha * dd.min(0.0) || (dd >= 0.0 && phit < phi0) {
+                    accepted = Some(pt);
+                    break;
+                }
+                let denom = phit - phi0 - alpha * dd;
+                let anew = if denom > 0.0 {
+                    -0.5 * alpha * alpha * dd / denom
+                } else {
+                    0.5 * alpha
+                };
+                alpha = anew.clamp(0.1 * alpha, 0.5 * alpha);
+            }
+            let Some(pt) = accepted else {
+                if b != DMatrix::identity(n, n) {
+                    b = DMatrix::identity(n, n);
+                    prev = None;
+                    continue;
+                }
+                status = SqpStatus::LineSearchFailure;
+                break;
+            };
+            prev = Some((x.clone(), grad_l_new));
+            x = pt.x.clone();
+            cur = pt;
+        }
+        if !status.is_converged() {
+            if let Some((bx, bf, _, bk)) = best {
+                let y_in = y_in_full.clone();
+                return SqpResult {
+                    status,
+                    x: bx,
+                    f: bf,
+                    kkt: bk,
+                    y_eq,
+                    y_in,
+                    iterations,
+                    evaluations: evals,
+                    jacobians: jacs,
+                };
+            }
+        }
+        SqpResult {
+            status,
+            x: x.as_slice().to_vec(),
+            f: cur.f,
+            kkt,
+            y_eq,
+            y_in: y_in_full,
+            iterations,
+            evaluations: evals,
+            jacobians: jacs,
+        }
+    }
+}

@@ -1,0 +1,313 @@
+//! SQP and QP solvers on problems with known solutions.
+use nalgebra::{DMatrix, DVector};
+use proptest::prelude::*;
+use solvers::{
+    ClarabelQp, DenseQp, GoldfarbIdnani, Nlp, NlpDims, QpSolver, SolverError, Sqp, SqpSettings,
+    SqpStatus,
+};
+
+type Obj = fn(&[f64]) -> f64;
+type Grad = fn(&[f64], &mut [f64]);
+type Cons = fn(&[f64], &mut [f64], &mut [f64]);
+type Jac = fn(&[f64], &mut DMatrix<f64>, &mut DMatrix<f64>);
+
+/// A small NLP from plain functions (full Jacobians, rows picked on request).
+struct Fns {
+    dims: NlpDims,
+    lb: Vec<f64>,
+    ub: Vec<f64>,
+    f: Obj,
+    g: Grad,
+    c: Cons,
+    j: Jac,
+}
+
+impl Nlp for Fns {
+    fn dims(&self) -> NlpDims {
+        self.dims
+    }
+    fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        (self.lb.clone(), self.ub.clone())
+    }
+    fn eval(&mut self, x: &[f64], ce: &mut [f64], ci: &mut [f64]) -> Result<f64, SolverError> {
+        (self.c)(x, ce, ci);
+        Ok((self.f)(x))
+    }
+    fn gradient(&mut self, x: &[f64], g: &mut [f64]) -> Result<(), SolverError> {
+        (self.g)(x, g);
+        Ok(())
+    }
+    fn jacobian(
+        &mut self,
+        x: &[f64],
+        rows: &[usize],
+        je: &mut DMatrix<f64>,
+        ji: &mut DMatrix<f64>,
+    ) -> Result<(), SolverError> {
+        let mut full = DMatrix::zeros(self.dims.m_in, self.dims.n);
+        (self.j)(x, je, &mut full);
+        for (k, &r) in rows.iter().enumerate() {
+            ji.row_mut(k).copy_from(&full.row(r));
+        }
+        Ok(())
+    }
+}
+
+fn hs71() -> Fns {
+    Fns {
+        dims: NlpDims {
+            n: 4,
+            m_eq: 1,
+            m_in: 1,
+        },
+        lb: vec![1.0; 4],
+        ub: vec![5.0; 4],
+        f: |x| x[0] * x[3] * (x[0] + x[1] + x[2]) + x[2],
+        g: |x, g| {
+            g[0] = x[3] * (2.0 * x[0] + x[1] + x[2]);
+            g[1] = x[0] * x[3];
+            g[2] = x[0] * x[3] + 1.0;
+            g[3] = x[0] * (x[0] + x[1] + x[2]);
+        },
+        c: |x, ce, ci| {
+            ce[0] = x.iter().map(|v| v * v).sum::<f64>() - 40.0;
+            ci[0] = x[0] * x[1] * x[2] * x[3] - 25.0;
+        },
+        j: |x, je, ji| {
+            for i in 0..4 {
+                je[(0, i)] = 2.0 * x[i];
+                ji[(0, i)] = (0..4).filter(|&k| k != i).map(|k| x[k]).product();
+            }
+        },
+    }
+}
+
+#[test]
+fn hock_schittkowski_71() {
+    for qp in ["gi", "clarabel"] {
+        let mut p = hs71();
+        let r = if qp == "gi" {
+            Sqp::new(SqpSettings::default()).solve(&mut p, &[1.0, 5.0, 5.0, 1.0], None)
+        } else {
+            Sqp::with_qp(SqpSettings::default().tol(1e-7), ClarabelQp::default()).solve(
+                &mut p,
+                &[1.0, 5.0, 5.0, 1.0],
+                None,
+            )
+        };
+        assert!(r.status.is_converged(), "{qp}: {:?}", r.status);
+        assert!((r.f - 17.014_017_3).abs() < 1e-6, "{qp}: f = {}", r.f);
+        let want = [1.0, 4.742_999_4, 3.821_150_3, 1.379_408_2];
+        for i in 0..4 {
+            assert!((r.x[i] - want[i]).abs() < 1e-5, "{qp}: x = {:?}", r.x);
+        }
+        assert!(r.kkt.feasibility < 1e-8);
+    }
+}
+
+#[test]
+fn hock_schittkowski_35() {
+    let mut p = Fns {
+        dims: NlpDims {
+            n: 3,
+            m_eq: 0,
+            m_in: 1,
+        },
+        lb: vec![0.0; 3],
+        ub: vec![f64::INFINITY; 3],
+        f: |x| {
+            9.0 - 8.0 * x[0] - 6.0 * x[1] - 4.0 * x[2]
+                + 2.0 * x[0] * x[0]
+                + 2.0 * x[1] * x[1]
+                + x[2] * x[2]
+                + 2.0 * x[0] * x[1]
+                + 2.0 * x[0] * x[2]
+        },
+        g: |x, g| {
+            g[0] = -8.0 + 4.0 * x[0] + 2.0 * x[1] + 2.0 * x[2];
+            g[1] = -6.0 + 4.0 * x[1] + 2.0 * x[0];
+            g[2] = -4.0 + 2.0 * x[2] + 2.0 * x[0];
+        },
+        c: |x, _, ci| ci[0] = 3.0 - x[0] - x[1] - 2.0 * x[2],
+        j: |_, _, ji| {
+            ji[(0, 0)] = -1.0;
+            ji[(0, 1)] = -1.0;
+            ji[(0, 2)] = -2.0;
+        },
+    };
+    let r = Sqp::new(SqpSettings::default()).solve(&mut p, &[0.5, 0.5, 0.5], None);
+    assert!(r.status.is_converged());
+    assert!((r.f - 1.0 / 9.0).abs() < 1e-9);
+    assert!(
+        (r.x[0] - 4.0 / 3.0).abs() < 1e-6
+            && (r.x[1] - 7.0 / 9.0).abs() < 1e-6
+            && (r.x[2] - 4.0 / 9.0).abs() < 1e-6
+    );
+}
+
+#[test]
+fn infeasible_problem_is_reported() {
+    // x^2 + y^2 <= 1 and x + y >= 3 have no common point
+    let mut p = Fns {
+        dims: NlpDims {
+            n: 2,
+            m_eq: 0,
+            m_in: 2,
+        },
+        lb: vec![-10.0; 2],
+        ub: vec![10.0; 2],
+        f: |x| x[0] + 2.0 * x[1],
+        g: |_, g| {
+            g[0] = 1.0;
+            g[1] = 2.0;
+        },
+        c: |x, _, ci| {
+            ci[0] = 1.0 - x[0] * x[0] - x[1] * x[1];
+            ci[1] = x[0] + x[1] - 3.0;
+        },
+        j: |x, _, ji| {
+            ji[(0, 0)] = -2.0 * x[0];
+            ji[(0, 1)] = -2.0 * x[1];
+            ji[(1, 0)] = 1.0;
+            ji[(1, 1)] = 1.0;
+        },
+    };
+    let r = Sqp::new(SqpSettings::default().max_iter(100)).solve(&mut p, &[0.0, 0.0], None);
+    assert!(!r.status.is_converged(), "{:?}", r.status);
+    assert!(matches!(
+        r.status,
+        SqpStatus::Infeasible | SqpStatus::LineSearchFailure | SqpStatus::MaxIterations
+    ));
+    assert!(r.kkt.feasibility > 0.1);
+}
+
+#[test]
+fn degenerate_dependent_active_constraints() {
+    // min x^2 + y^2 s.t. x >= 1, 2x >= 2 (same), x + y >= 1: three active rows at (1, 0)
+    let mut p = Fns {
+        dims: NlpDims {
+            n: 2,
+            m_eq: 0,
+            m_in: 3,
+        },
+        lb: vec![f64::NEG_INFINITY; 2],
+        ub: vec![f64::INFINITY; 2],
+        f: |x| x[0] * x[0] + x[1] * x[1],
+        g: |x, g| {
+            g[0] = 2.0 * x[0];
+            g[1] = 2.0 * x[1];
+        },
+        c: |x, _, ci| {
+            ci[0] = x[0] - 1.0;
+            ci[1] = 2.0 * x[0] - 2.0;
+            ci[2] = x[0] + x[1] - 1.0;
+        },
+        j: |_, _, ji| {
+            ji[(0, 0)] = 1.0;
+            ji[(1, 0)] = 2.0;
+            ji[(2, 0)] = 1.0;
+            ji[(2, 1)] = 1.0;
+        },
+    };
+    let r = Sqp::new(SqpSettings::default()).solve(&mut p, &[3.0, 2.0], None);
+    assert!(r.status.is_converged(), "{:?}", r.status);
+    assert!((r.x[0] - 1.0).abs() < 1e-8 && r.x[1].abs() < 1e-8);
+}
+
+#[test]
+fn active_set_changes_along_the_path() {
+    // min (x-2)^2 + (y-1)^2 s.t. x^2 <= y, x + y <= 2: solution (1, 1), both active;
+    // the start (0, 3) has the second row violated and the first inactive.
+    let mut p = Fns {
+        dims: NlpDims {
+            n: 2,
+            m_eq: 0,
+            m_in: 2,
+        },
+        lb: vec![f64::NEG_INFINITY; 2],
+        ub: vec![f64::INFINITY; 2],
+        f: |x| (x[0] - 2.0).powi(2) + (x[1] - 1.0).powi(2),
+        g: |x, g| {
+            g[0] = 2.0 * (x[0] - 2.0);
+            g[1] = 2.0 * (x[1] - 1.0);
+        },
+        c: |x, _, ci| {
+            ci[0] = x[1] - x[0] * x[0];
+            ci[1] = 2.0 - x[0] - x[1];
+        },
+        j: |x, _, ji| {
+            ji[(0, 0)] = -2.0 * x[0];
+            ji[(0, 1)] = 1.0;
+            ji[(1, 0)] = -1.0;
+            ji[(1, 1)] = -1.0;
+        },
+    };
+    let mut log = Vec::new();
+    let mut obs = |it: &solvers::Iteration| log.push(it.k);
+    let r = Sqp::new(SqpSettings::default()).solve(&mut p, &[0.0, 3.0], Some(&mut obs));
+    assert!(r.status.is_converged(), "{:?}", r.status);
+    assert!(
+        (r.x[0] - 1.0).abs() < 1e-7 && (r.x[1] - 1.0).abs() < 1e-7,
+        "{:?}",
+        r.x
+    );
+    assert!(r.y_in.iter().all(|&y| y > 0.0));
+    assert_eq!(log.len(), r.iterations);
+}
+
+#[test]
+fn qp_infeasible_and_not_convex_are_errors() {
+    let qp = DenseQp {
+        g: DMatrix::identity(2, 2),
+        c: DVector::zeros(2),
+        a_eq: DMatrix::zeros(0, 2),
+        b_eq: DVector::zeros(0),
+        a_in: DMatrix::from_row_slice(2, 2, &[1.0, 0.0, -1.0, 0.0]),
+        b_in: DVector::from_row_slice(&[1.0, 0.0]), // x >= 1 and x <= 0
+    };
+    assert_eq!(
+        GoldfarbIdnani::default().solve(&qp),
+        Err(SolverError::QpInfeasible)
+    );
+    assert_eq!(
+        ClarabelQp::default().solve(&qp),
+        Err(SolverError::QpInfeasible)
+    );
+    let mut bad = qp.clone();
+    bad.g = DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, -1.0]);
+    assert_eq!(
+        GoldfarbIdnani::default().solve(&bad),
+        Err(SolverError::NotPositiveDefinite)
+    );
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(40))]
+    /// Random strictly convex QPs: Goldfarb-Idnani and Clarabel agree.
+    #[test]
+    fn dense_active_set_agrees_with_clarabel(seed in 0u64..10_000, n in 2usize..8, m in 0usize..20, me in 0usize..2) {
+        let mut s = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        let mut rnd = || { s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407); ((s >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0 };
+        let l = DMatrix::from_fn(n, n, |_, _| rnd());
+        let g = &l * l.transpose() + DMatrix::identity(n, n) * 0.1;
+        let c = DVector::from_fn(n, |_, _| rnd() * 3.0);
+        let x0 = DVector::from_fn(n, |_, _| rnd()); // a feasible point
+        let a_in = DMatrix::from_fn(m, n, |_, _| rnd());
+        let b_in = &a_in * &x0 - DVector::from_fn(m, |_, _| rnd().abs());
+        let a_eq = DMatrix::from_fn(me, n, |_, _| rnd());
+        let b_eq = &a_eq * &x0;
+        let qp = DenseQp { g, c, a_eq, b_eq, a_in, b_in };
+        let a = GoldfarbIdnani::default().solve(&qp).unwrap();
+        let b = ClarabelQp::default().solve(&qp).unwrap();
+        // the interior point stops at ~1e-8 duality gap; the active-set solution is exact
+        prop_assert!((a.objective - b.objective).abs() < 1e-6 * (1.0 + b.objective.abs()), "{} vs {}", a.objective, b.objective);
+        prop_assert!(a.objective <= b.objective + 1e-9 * (1.0 + b.objective.abs()));
+        prop_assert!((&a.x - &b.x).amax() < 1e-3, "{} vs {} (obj {} {})", a.x, b.x, a.objective, b.objective);
+        // KKT of the active-set solution
+        let r = &qp.g * &a.x + &qp.c - qp.a_eq.transpose() * &a.y_eq - qp.a_in.transpose() * &a.y_in;
+        prop_assert!(r.amax() < 1e-9);
+        prop_assert!(a.y_in.iter().all(|&y| y >= -1e-12));
+        let slack = &qp.a_in * &a.x - &qp.b_in;
+        prop_assert!(slack.iter().all(|&v| v >= -1e-9));
+    }
+}
