@@ -1,4 +1,5 @@
 //! SQP and QP solvers on problems with known solutions.
+#![allow(clippy::needless_range_loop)]
 use nalgebra::{DMatrix, DVector};
 use proptest::prelude::*;
 use solvers::{
