@@ -110,12 +110,24 @@ impl<T: Scalar> QuatBezier<T> {
     /// `q, q', q'', q'''` at `tau` (derivatives above `order` are left zero). Unchecked
     /// variant of [`FlatOutput::eval`] for hot loops: `tau` should lie in `[0, 1]`.
     pub fn jet(&self, tau: T, order: usize) -> Jet<Quat<T>> {
-        let order = order.min(3);
         let b = cumulative(self.order(), tau);
+        self.jet_from_basis(order, |i| b[i])
+    }
+
+    /// Like [`QuatBezier::jet`] with a precomputed cumulative basis
+    /// (`beta_i, beta_i', beta_i'', beta_i'''` of [`crate::bernstein::cumulative`]) at a fixed
+    /// `tau`: planners evaluate many curves on one grid.
+    pub fn jet_with_basis(&self, basis: &[[f64; 4]], order: usize) -> Jet<Quat<T>> {
+        self.jet_from_basis(order, |i| basis[i].map(T::cst))
+    }
+
+    fn jet_from_basis(&self, order: usize, basis: impl Fn(usize) -> [T; 4]) -> Jet<Quat<T>> {
+        let order = order.min(3);
         let zero = Quat::new(T::zero(), T::zero(), T::zero(), T::zero());
         let mut p = [self.q0, zero, zero, zero];
-        for (w, bi) in self.omega.iter().zip(&b) {
-            let [_, b1, b2, b3] = *bi;
+        for (i, w) in self.omega.iter().enumerate() {
+            let bi = basis(i);
+            let [_, b1, b2, b3] = bi;
             let e = exp([w[0] * bi[0], w[1] * bi[0], w[2] * bi[0]]);
             if order == 0 {
                 p[0] = p[0] * e;
@@ -127,10 +139,10 @@ impl<T: Scalar> QuatBezier<T> {
             // E^(k) = a_k (E W) + b_k E
             let e1 = ew * b1;
             let e2 = ew * b2 - e * (rho * b1 * b1);
-            let e3 = ew * (b3 - rho * b1 * b1 * b1) - e * (T::cst(3.0) * rho * b1 * b2);
             let three = T::cst(3.0);
             let two = T::cst(2.0);
             let n3 = if order >= 3 {
+                let e3 = ew * (b3 - rho * b1 * b1 * b1) - e * (three * rho * b1 * b2);
                 p[3] * e + p[2] * e1 * three + p[1] * e2 * three + p[0] * e3
             } else {
                 zero

@@ -43,5 +43,5 @@ pub use flat_output::FlatOutput;
 pub use inverse_dynamics::{Components, InverseDynamics};
 pub use jet::{FlatValue, Jet, MAX_JET_ORDER};
 pub use scalar::Scalar;
-pub use speed_law::{Quadratic, SpeedLaw};
+pub use speed_law::{Quadratic, SpeedLaw, SpeedLawKind};
 pub use trajectory::Trajectory;

@@ -262,6 +262,88 @@ impl Eq36 {
     }
 }
 
+/// The quadratic speed laws by name, for configuration files and planners.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SpeedLawKind {
+    /// [`Eq20`], the paper's five-parameter law with `a..e >= 0`.
+    Eq20,
+    /// [`Eq36`], `a + b tau + c tau^2` constrained only by `lambda > 0` on `[0, 1]`.
+    Eq36,
+    /// [`Eq20Cone`], Eq. 20's admissible set in three Bernstein parameters.
+    Eq20Cone,
+}
+
+impl SpeedLawKind {
+    /// Parse `"eq20"`, `"eq36"` or `"eq20-cone"`.
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "eq20" => Some(Self::Eq20),
+            "eq36" => Some(Self::Eq36),
+            "eq20-cone" => Some(Self::Eq20Cone),
+            _ => None,
+        }
+    }
+
+    /// Parameters of the constant law `lambda = c`.
+    pub fn constant(&self, c: f64) -> Vec<f64> {
+        match self {
+            Self::Eq20 => vec![c, 0.0, 0.0, 0.0, 0.0],
+            Self::Eq36 => vec![c, 0.0, 0.0],
+            Self::Eq20Cone => vec![c, c, c],
+        }
+    }
+
+    /// Parameters that multiply the law by `s > 0` (every law here is linear in `p`).
+    pub fn scaled(&self, p: &[f64], s: f64) -> Vec<f64> {
+        p.iter().map(|v| v * s).collect()
+    }
+
+    /// The polynomial coefficients of the law.
+    pub fn quadratic<T: Scalar>(&self, p: &[T]) -> Quadratic<T> {
+        match self {
+            Self::Eq20 => Eq20::quadratic(p),
+            Self::Eq36 => Eq36::quadratic(p),
+            Self::Eq20Cone => Eq20Cone::quadratic(p),
+        }
+    }
+}
+
+impl SpeedLaw for SpeedLawKind {
+    fn name(&self) -> &'static str {
+        match self {
+            Self::Eq20 => Eq20.name(),
+            Self::Eq36 => Eq36.name(),
+            Self::Eq20Cone => Eq20Cone.name(),
+        }
+    }
+    fn n_params(&self) -> usize {
+        match self {
+            Self::Eq20 => 5,
+            _ => 3,
+        }
+    }
+    fn lambda<T: Scalar>(&self, p: &[T], tau: T) -> [T; 3] {
+        self.quadratic(p).eval(tau)
+    }
+    fn taylor<T: Scalar>(&self, p: &[T], tau: T, len: usize) -> Vec<T> {
+        self.quadratic(p).taylor(tau, len)
+    }
+    fn time<T: Scalar>(&self, p: &[T], tau: T) -> T {
+        self.quadratic(p).time(tau)
+    }
+    fn positivity<T: Scalar>(&self, p: &[T]) -> Vec<T> {
+        match self {
+            Self::Eq20 => Eq20.positivity(p),
+            Self::Eq36 => Eq36.positivity(p),
+            Self::Eq20Cone => Eq20Cone.positivity(p),
+        }
+    }
+    fn min_on_unit(&self, p: &[f64]) -> (f64, f64) {
+        self.quadratic(p).min_on_unit()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
