@@ -36,3 +36,7 @@ pub use attitude;
 pub use flatness_core as core;
 pub use solvers;
 pub use translation;
+
+pub mod reproduce;
+pub mod run;
+pub mod spec;

@@ -31,6 +31,9 @@
 //! println!("t_f = {:.4} s", Eq36.final_time(&p));
 //! ```
 
+// Per-axis loops `for i in 0..3` over several arrays read like the equations.
+#![allow(clippy::needless_range_loop)]
+
 pub mod bernstein;
 pub mod bezier;
 pub mod boundary;
@@ -39,6 +42,7 @@ pub mod error;
 pub mod exp_log;
 pub mod quaternion;
 pub mod rigid_body;
+pub mod slew;
 
 pub use bezier::QuatBezier;
 pub use eigenaxis::EigenaxisSlew;

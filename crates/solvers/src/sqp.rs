@@ -270,6 +270,8 @@ impl<Q: QpSolver> Sqp<Q> {
         let mut status = SqpStatus::MaxIterations;
         let mut kkt = KktResiduals::default();
         let mut iterations = 0;
+        // rows violated at a rejected full step join the next working set
+        let mut sticky = vec![false; m_in];
         let mut bounds_rows: Vec<(usize, f64)> = Vec::new(); // (var, sign) for finite bounds
         for i in 0..n {
             if lb[i].is_finite() {
@@ -291,11 +293,12 @@ impl<Q: QpSolver> Sqp<Q> {
             }
             work.retain(|&r| r < m_in);
             for r in 0..m_in {
-                if !inw[r] && (y_in_full[r] > 0.0 || cur.c_in[r] < 0.0) {
+                if !inw[r] && (y_in_full[r] > 0.0 || cur.c_in[r] < 0.0 || sticky[r]) {
                     inw[r] = true;
                     work.push(r);
                 }
             }
+            sticky.iter_mut().for_each(|v| *v = false);
             work.sort_unstable();
             work.dedup();
             let mw = work.len();
@@ -392,6 +395,12 @@ impl<Q: QpSolver> Sqp<Q> {
             let mut elastic = false;
             let sol = match self.qp.solve(&build(false)) {
                 Ok(sol) => sol,
+                Err(SolverError::NotPositiveDefinite) if b != DMatrix::identity(n, n) => {
+                    // rounding destroyed positive definiteness: restart the quasi-Newton model
+                    b = DMatrix::identity(n, n);
+                    prev = None;
+                    continue;
+                }
                 Err(SolverError::QpInfeasible) | Err(SolverError::QpFailed(_)) => {
                     elastic = true;
                     match self.qp.solve(&build(true)) {
@@ -481,6 +490,11 @@ impl<Q: QpSolver> Sqp<Q> {
             let (v1, _) = violation(&cur);
             let phi0 = cur.f + mu * v1;
             let dd = g.dot(&d) - mu * v1 * (1.0 - xi);
+            if feas <= s.feas_tol && !elastic && -dd <= 1e-14 * (1.0 + phi0.abs()) {
+                // the QP model predicts no decrease beyond round-off: a KKT point to working precision
+                status = SqpStatus::Converged;
+                break;
+            }
             // Lagrangian gradient at x with the new multipliers (for the next BFGS update)
             let grad_l_new =
                 &g - j_eq.transpose() * &sol.y_eq - j_w.transpose() * sol.y_in.rows(0, mw);
@@ -497,6 +511,13 @@ impl<Q: QpSolver> Sqp<Q> {
                     }
                 };
                 evals += 1;
+                if alpha == 1.0 {
+                    for r in 0..m_in {
+                        if pt.c_in[r] < 0.0 && !inw[r] {
+                            sticky[r] = true;
+                        }
+                    }
+                }
                 let (vt, _) = violation(&pt);
                 let phit = pt.f + mu * vt;
                 if phit <= phi0 + s.armijo * alpha * dd.min(0.0) || (dd >= 0.0 && phit < phi0) {
@@ -510,6 +531,9 @@ impl<Q: QpSolver> Sqp<Q> {
                     0.5 * alpha
                 };
                 alpha = anew.clamp(0.1 * alpha, 0.5 * alpha);
+            }
+            if std::env::var_os("SQP_DEBUG").is_some() {
+                eprintln!("k {k} f {:.12} alpha {alpha:.3e} dd {dd:.3e} mu {mu:.3e} |d| {:.3e} viol {v1:.3e} elastic {elastic} w {mw} stat {:.3e}", cur.f, d.amax(), kkt.stationarity);
             }
             let Some(pt) = accepted else {
                 if b != DMatrix::identity(n, n) {

@@ -1,0 +1,430 @@
+//! The IDVD time-optimal slew planner (Sections IV-V and the Appendix of the paper).
+//!
+//! Decision variables (order `n = 2k + 1`): the body-rate derivatives of orders `1..k-1`
+//! (angular acceleration, jerk, ...) at both ends, unless pinned, and the speed-law
+//! parameters: 11 for order 5 with Eq. 20, 17 for order 7, as in the paper. The cost is
+//! `t_f = t(1)`; the constraints are `T_min <= T <= T_max` at the evaluation points and
+//! the speed law's positivity conditions. Every iterate meets the boundary conditions
+//! exactly (boundary matching), so only the bounds can be violated.
+//!
+//! **Starts.** The paper's initial guess (`a = 1/(2 phi)`, all else zero) is an eigenaxis
+//! slew and, for rest-to-rest maneuvers, a KKT point by symmetry: an exact-derivative
+//! solver stays on it. The planner therefore runs deterministic starts -- the paper's
+//! guess, the same guess with the speed scaled to the torque bound, and seeded
+//! symmetry-breaking boundary accelerations -- and returns the best converged one,
+//! reporting how many it ran and which won.
+//!
+//! **Feasibility.** [`Feasibility::Points`] is the paper's setting: the bound holds at the
+//! evaluation points only, and the continuous torque overshoots between them.
+//! [`Feasibility::Continuous`] adds the continuous maxima of every violated torque
+//! component on a dense grid as evaluation points and re-solves (an exchange method for
+//! the semi-infinite constraint) until the dense grid is within the bound to 1e-6.
+mod problem;
+mod starts;
+#[doc(hidden)]
+pub fn starts_for_probe(m: &Maneuver, l: &Layout, n: usize, seed: u64) -> Vec<Vec<f64>> {
+    starts::starts(m, l, n, seed).unwrap()
+}
+
+pub use problem::{curve_of, torque_with_basis, Layout, SlewNlp, LAMBDA_MARGIN, MAX_FREE};
+
+use crate::bernstein::cumulative;
+use crate::{AttitudeError, Quat, QuatBezier, RigidBody, TorqueBounds};
+use flatness_core::trajectory::{linspace, sample};
+use flatness_core::{SpeedLaw, SpeedLawKind, Trajectory};
+use serde::{Deserialize, Serialize};
+use solvers::{Sqp, SqpSettings, SqpStatus};
+
+/// A maneuver: body, torque bounds and boundary attitudes and rates.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Maneuver {
+    /// Rigid body.
+    pub body: RigidBody,
+    /// Torque bounds (Eq. 5).
+    pub bounds: TorqueBounds,
+    /// Start attitude.
+    pub q0: Quat<f64>,
+    /// Final attitude (sign chosen for the shorter rotation from `q0`).
+    pub qf: Quat<f64>,
+    /// Start body rate.
+    pub w0: [f64; 3],
+    /// Final body rate.
+    pub wf: [f64; 3],
+}
+
+impl Maneuver {
+    /// Validate and build. `qf` is replaced by `-qf` when `q0 . qf < 0` (same attitude,
+    /// shorter rotation); at exactly 180 deg (`q0 . qf = 0`) it is kept as given.
+    pub fn new(
+        body: RigidBody,
+        bounds: TorqueBounds,
+        q0: [f64; 4],
+        qf: [f64; 4],
+        w0: [f64; 3],
+        wf: [f64; 3],
+    ) -> Result<Self, AttitudeError> {
+        let q0 = Quat::unit(q0, "q0")?;
+        let mut qf = Quat::unit(qf, "qf")?;
+        if w0.iter().chain(&wf).any(|v| !v.is_finite()) {
+            return Err(AttitudeError::NotFinite("boundary rate"));
+        }
+        if q0.dot(&qf) < 0.0 {
+            qf = -qf;
+        }
+        Ok(Self {
+            body,
+            bounds,
+            q0,
+            qf,
+            w0,
+            wf,
+        })
+    }
+
+    /// Rotation angle between the end attitudes, in `[0, pi]`.
+    pub fn angle(&self) -> f64 {
+        let d = self.q0.conj() * self.qf;
+        let s = (d.x * d.x + d.y * d.y + d.z * d.z).sqrt();
+        2.0 * s.atan2(d.w.abs())
+    }
+
+    /// True when both end rates are zero.
+    pub fn rest_to_rest(&self) -> bool {
+        self.w0.iter().chain(&self.wf).all(|&v| v == 0.0)
+    }
+}
+
+/// A boundary derivative held fixed instead of varied.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Pin {
+    /// `false` at `t = 0`, `true` at `t_f`.
+    pub at_end: bool,
+    /// Derivative of the body rate: 1 = angular acceleration, 2 = jerk, ...
+    pub derivative: usize,
+    /// Its value (body axes).
+    pub value: [f64; 3],
+}
+
+/// Where the torque bound must hold.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Feasibility {
+    /// At the evaluation points only (the paper's setting).
+    Points,
+    /// Everywhere, to 1e-6 relative on a dense grid.
+    Continuous,
+}
+
+/// Planner settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SlewSettings {
+    /// Bezier order (odd, >= 3).
+    pub order: usize,
+    /// Number of evaluation points `tau = linspace(0, 1, points)`.
+    pub points: usize,
+    /// Speed law.
+    pub speed_law: SpeedLawKind,
+    /// Where the torque bound holds.
+    pub feasibility: Feasibility,
+    /// Number of starts (at least 1; the first is the paper's guess).
+    pub starts: usize,
+    /// Seed of the symmetry-breaking starts.
+    pub seed: u64,
+    /// Pinned boundary derivatives.
+    pub pins: Vec<Pin>,
+    /// Dense-grid factor for the continuous check (grid of `factor * points`).
+    pub dense_factor: usize,
+    /// SQP settings.
+    pub sqp: SqpSettings,
+    /// Extra starting points (full decision vectors, e.g. a solution at fewer points),
+    /// tried before the generated ones.
+    pub warm_starts: Vec<Vec<f64>>,
+}
+
+impl Default for SlewSettings {
+    fn default() -> Self {
+        Self {
+            order: 5,
+            points: 100,
+            speed_law: SpeedLawKind::Eq20,
+            feasibility: Feasibility::Continuous,
+            starts: 8,
+            seed: 1,
+            pins: vec![],
+            dense_factor: 10,
+            sqp: SqpSettings::default().max_iter(300).tol(1e-9),
+            warm_starts: vec![],
+        }
+    }
+}
+
+/// What the planner returns: the best trajectory found and how it was found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SlewSolution {
+    /// Status of the winning SQP run.
+    pub status: SqpStatus,
+    /// Final time `t_f`.
+    pub tf: f64,
+    /// Full decision vector `[start derivs, end derivs, speed-law params]`.
+    pub decision: Vec<f64>,
+    /// Speed-law parameters.
+    pub speed_params: Vec<f64>,
+    /// The matched quaternion curve.
+    pub curve: QuatBezier<f64>,
+    /// Evaluation points of the final solve.
+    pub taus: Vec<f64>,
+    /// SQP iterations summed over all starts and rounds.
+    pub iterations: usize,
+    /// Starts run.
+    pub starts: usize,
+    /// Index of the winning start (warm starts first, then 0 = the paper's guess, ...).
+    pub best_start: usize,
+    /// Exchange rounds of the continuous mode (0 in points mode).
+    pub refinements: usize,
+    /// Largest `|T_i|` at the evaluation points.
+    pub max_abs_torque_nodes: [f64; 3],
+    /// Largest `|T_i|` on the dense grid.
+    pub max_abs_torque_dense: [f64; 3],
+    /// Largest relative violation of the bound on the dense grid (0 when within).
+    pub dense_violation: f64,
+    /// The maneuver.
+    pub maneuver: Maneuver,
+    /// The settings used.
+    pub settings: SlewSettings,
+}
+
+impl SlewSolution {
+    /// Sample the trajectory at `taus`.
+    pub fn trajectory_at(&self, taus: &[f64]) -> Result<Trajectory, AttitudeError> {
+        Ok(sample(
+            &self.curve,
+            &self.settings.speed_law,
+            &self.speed_params,
+            &self.maneuver.body,
+            taus,
+        )?)
+    }
+
+    /// Sample at the evaluation points (`samples = None`) or at `linspace(0, 1, samples)`.
+    pub fn trajectory(&self, samples: Option<usize>) -> Result<Trajectory, AttitudeError> {
+        match samples {
+            Some(m) => self.trajectory_at(&linspace(m.max(2))),
+            None => self.trajectory_at(&self.taus),
+        }
+    }
+
+    /// Torque at `tau`.
+    pub fn torque(&self, tau: f64) -> [f64; 3] {
+        torque_with_basis(
+            &self.maneuver,
+            self.settings.speed_law,
+            &self.speed_params,
+            &self.curve,
+            tau,
+            &cumulative(self.settings.order, tau),
+        )
+    }
+}
+
+/// Per-axis max `|T|` and the largest relative violation of the bounds over `taus`.
+fn torque_stats(
+    m: &Maneuver,
+    law: SpeedLawKind,
+    p: &[f64],
+    curve: &QuatBezier<f64>,
+    order: usize,
+    taus: &[f64],
+) -> ([f64; 3], f64, Vec<f64>) {
+    let mut mx = [0.0f64; 3];
+    let mut worst = 0.0f64;
+    let mut viol = Vec::with_capacity(taus.len());
+    for &tau in taus {
+        let t = torque_with_basis(m, law, p, curve, tau, &cumulative(order, tau));
+        let mut v = 0.0f64;
+        for i in 0..3 {
+            mx[i] = mx[i].max(t[i].abs());
+            v = v
+                .max((t[i] - m.bounds.max[i]) / m.bounds.max[i])
+                .max((m.bounds.min[i] - t[i]) / -m.bounds.min[i]);
+        }
+        worst = worst.max(v);
+        viol.push(v);
+    }
+    (mx, worst.max(0.0), viol)
+}
+
+struct Run {
+    status: SqpStatus,
+    x: Vec<f64>,
+    f: f64,
+    iterations: usize,
+}
+
+fn run_sqp(m: &Maneuver, layout: &Layout, taus: &[f64], x0: &[f64], settings: &SqpSettings) -> Run {
+    let mut nlp = SlewNlp::new(m, layout, taus.to_vec());
+    let r = Sqp::new(settings.clone()).solve(&mut nlp, x0, None);
+    Run {
+        status: r.status,
+        x: r.x,
+        f: r.f,
+        iterations: r.iterations,
+    }
+}
+
+fn better(a: &Run, b: &Run) -> bool {
+    // converged beats not converged; then lower t_f
+    match (a.status.is_converged(), b.status.is_converged()) {
+        (true, false) => true,
+        (false, true) => false,
+        _ => a.f < b.f,
+    }
+}
+
+/// Plan a time-optimal IDVD slew.
+pub fn solve(m: &Maneuver, s: &SlewSettings) -> Result<SlewSolution, AttitudeError> {
+    if s.points < 2 {
+        return Err(AttitudeError::Unmatchable(
+            "need at least 2 evaluation points".into(),
+        ));
+    }
+    let layout = Layout::new(s.order, s.speed_law, &s.pins)?;
+    if layout.free.len() > MAX_FREE {
+        return Err(AttitudeError::Unmatchable(format!(
+            "{} free variables, at most {MAX_FREE} supported",
+            layout.free.len()
+        )));
+    }
+    check_pinned_torques(m, s)?;
+    let mut taus = linspace(s.points);
+    let mut start_points: Vec<Vec<f64>> = Vec::new();
+    for w in &s.warm_starts {
+        if w.len() != layout.template.len() || w.iter().any(|v| !v.is_finite()) {
+            return Err(AttitudeError::Unmatchable(format!(
+                "warm start has {} entries, expected {}",
+                w.len(),
+                layout.template.len()
+            )));
+        }
+        start_points.push(layout.reduce(w));
+    }
+    start_points.extend(starts::starts(m, &layout, s.starts.max(1), s.seed)?);
+    let mut best: Option<(usize, Run)> = None;
+    let mut iterations = 0;
+    for (i, x0) in start_points.iter().enumerate() {
+        let run = run_sqp(m, &layout, &taus, x0, &s.sqp);
+        iterations += run.iterations;
+        if best.as_ref().is_none_or(|(_, b)| better(&run, b)) {
+            best = Some((i, run));
+        }
+    }
+    let (best_start, mut run) =
+        best.ok_or_else(|| AttitudeError::Unmatchable("no start".into()))?;
+    let dense = linspace(s.dense_factor.max(1) * (s.points - 1) + 1);
+    let mut refinements = 0;
+    if s.feasibility == Feasibility::Continuous {
+        for _ in 0..12 {
+            let full = layout.full(&run.x);
+            let p = layout.law_params(&full).to_vec();
+            let curve = curve_of(m, &layout, &full)?;
+            let (_, worst, viol) = torque_stats(m, s.speed_law, &p, &curve, s.order, &dense);
+            if worst <= 1e-7 {
+                break;
+            }
+            // continuous maxima of the violation near each violated local maximum
+            let mut added = false;
+            for j in 1..dense.len() - 1 {
+                if viol[j] > 1e-7 && viol[j] >= viol[j - 1] && viol[j] >= viol[j + 1] {
+                    let t = refine_max(
+                        |tau| torque_stats(m, s.speed_law, &p, &curve, s.order, &[tau]).1,
+                        dense[j - 1],
+                        dense[j + 1],
+                    );
+                    if !taus.iter().any(|&x| (x - t).abs() < 1e-12) {
+                        taus.push(t);
+                        added = true;
+                    }
+                }
+            }
+            for &end in &[0usize, dense.len() - 1] {
+                if viol[end] > 1e-7 {
+                    added |= !taus.contains(&dense[end]);
+                }
+            }
+            if !added {
+                break;
+            }
+            taus.sort_by(|a, b| a.total_cmp(b));
+            refinements += 1;
+            let next = run_sqp(m, &layout, &taus, &run.x.clone(), &s.sqp);
+            iterations += next.iterations;
+            run = next;
+        }
+    }
+    let full = layout.full(&run.x);
+    let p = layout.law_params(&full).to_vec();
+    let curve = curve_of(m, &layout, &full)?;
+    let (nodes, _, _) = torque_stats(m, s.speed_law, &p, &curve, s.order, &taus);
+    let (dense_max, worst, _) = torque_stats(m, s.speed_law, &p, &curve, s.order, &dense);
+    Ok(SlewSolution {
+        status: run.status,
+        tf: s.speed_law.final_time(&p),
+        decision: full,
+        speed_params: p,
+        curve,
+        taus,
+        iterations,
+        starts: start_points.len(),
+        best_start,
+        refinements,
+        max_abs_torque_nodes: nodes,
+        max_abs_torque_dense: dense_max,
+        dense_violation: worst,
+        maneuver: m.clone(),
+        settings: s.clone(),
+    })
+}
+
+/// Golden-section search for the maximum of a unimodal `f` on `[a, b]`.
+fn refine_max(f: impl Fn(f64) -> f64, mut a: f64, mut b: f64) -> f64 {
+    let g = 0.5 * (5f64.sqrt() - 1.0);
+    let mut c = b - g * (b - a);
+    let mut d = a + g * (b - a);
+    let (mut fc, mut fd) = (f(c), f(d));
+    for _ in 0..60 {
+        if b - a < 1e-13 {
+            break;
+        }
+        if fc > fd {
+            b = d;
+            d = c;
+            fd = fc;
+            c = b - g * (b - a);
+            fc = f(c);
+        } else {
+            a = c;
+            c = d;
+            fc = fd;
+            d = a + g * (b - a);
+            fd = f(d);
+        }
+    }
+    0.5 * (a + b)
+}
+
+/// A pinned boundary acceleration fixes the boundary torque: reject unreachable ones early.
+fn check_pinned_torques(m: &Maneuver, s: &SlewSettings) -> Result<(), AttitudeError> {
+    for pin in s.pins.iter().filter(|p| p.derivative == 1) {
+        let w = if pin.at_end { m.wf } else { m.w0 };
+        let t = m.body.torque(w, pin.value);
+        for i in 0..3 {
+            if t[i] > m.bounds.max[i] || t[i] < m.bounds.min[i] {
+                return Err(AttitudeError::Unmatchable(format!(
+                    "pinned {} acceleration needs torque {:?}, outside the bounds",
+                    if pin.at_end { "final" } else { "initial" },
+                    t
+                )));
+            }
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,359 @@
+//! `idvd reproduce`: the eigenaxis and IDVD rows of the paper's Tables 2-6, re-solved.
+//!
+//! Each IDVD row is solved in the paper's setting (torque bound at `linspace(0, 1, N)`,
+//! Eq. 20 with `a..e >= 0`) and, beside it, with the free positive quadratic (Eq. 36 with
+//! `lambda > 0` on `[0, 1]`). Point counts are solved in the order 25, 50, 100 with the
+//! previous solution as an extra (warm) start. The paper's numbers are the reference
+//! columns; ours are computed here.
+use attitude::slew::{solve, Feasibility, Maneuver, SlewSettings};
+use attitude::{EigenaxisSlew, RigidBody, TorqueBounds};
+use flatness_core::SpeedLawKind;
+use serde::Serialize;
+use std::fmt::Write as _;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+/// One of the paper's test maneuvers.
+#[derive(Debug, Clone, Copy)]
+pub struct PaperCase {
+    /// Table number.
+    pub table: usize,
+    /// 1 (`I = diag(1,1,1)`) or 2 (`diag(3,1,2)`).
+    pub case: usize,
+    /// Slew angle about z, degrees.
+    pub angle_deg: f64,
+    /// Nonzero boundary rates (Table 6: `w0 = -wf = 0.1 [1,1,1]`).
+    pub rates: bool,
+    /// Paper's eigenaxis `t_f` (not in Table 6).
+    pub eigenaxis: Option<f64>,
+    /// Paper's IDVD rows `(order, points, t_f, time_s)`.
+    pub idvd: [(usize, usize, f64, f64); 6],
+}
+
+/// Tables 2-6 of the paper (reference values as printed).
+pub const PAPER: [PaperCase; 5] = [
+    PaperCase {
+        table: 2,
+        case: 1,
+        angle_deg: 180.0,
+        rates: false,
+        eigenaxis: Some(3.5449),
+        idvd: [
+            (5, 25, 3.4289, 3.7),
+            (5, 50, 3.4373, 4.8),
+            (5, 100, 3.4382, 10.0),
+            (7, 25, 3.3756, 44.0),
+            (7, 50, 3.3769, 69.8),
+            (7, 100, 3.3776, 121.2),
+        ],
+    },
+    PaperCase {
+        table: 3,
+        case: 2,
+        angle_deg: 180.0,
+        rates: false,
+        eigenaxis: Some(5.0133),
+        idvd: [
+            (5, 25, 4.7857, 4.8),
+            (5, 50, 4.7861, 7.6),
+            (5, 100, 4.7864, 9.5),
+            (7, 25, 4.6768, 24.3),
+            (7, 50, 4.6846, 41.2),
+            (7, 100, 4.6869, 80.4),
+        ],
+    },
+    PaperCase {
+        table: 4,
+        case: 1,
+        angle_deg: 90.0,
+        rates: false,
+        eigenaxis: Some(2.5066),
+        idvd: [
+            (5, 25, 2.5654, 5.8),
+            (5, 50, 2.5666, 7.2),
+            (5, 100, 2.5671, 9.4),
+            (7, 25, 2.5043, 39.7),
+            (7, 50, 2.5058, 58.9),
+            (7, 100, 2.5058, 77.3),
+        ],
+    },
+    PaperCase {
+        table: 5,
+        case: 2,
+        angle_deg: 90.0,
+        rates: false,
+        eigenaxis: Some(3.5449),
+        idvd: [
+            (5, 25, 3.6277, 5.9),
+            (5, 50, 3.6307, 9.8),
+            (5, 100, 3.6316, 17.3),
+            (7, 25, 3.5373, 41.5),
+            (7, 50, 3.5389, 80.4),
+            (7, 100, 3.5394, 158.8),
+        ],
+    },
+    PaperCase {
+        table: 6,
+        case: 1,
+        angle_deg: 90.0,
+        rates: true,
+        eigenaxis: None,
+        idvd: [
+            (5, 25, 2.5437, 5.9),
+            (5, 50, 2.5450, 5.6),
+            (5, 100, 2.5451, 6.1),
+            (7, 25, 2.4885, 27.9),
+            (7, 50, 2.4895, 41.5),
+            (7, 100, 2.4896, 90.6),
+        ],
+    },
+];
+
+impl PaperCase {
+    /// The maneuver of this case.
+    pub fn maneuver(&self) -> Maneuver {
+        let inertia = if self.case == 1 {
+            [1.0, 1.0, 1.0]
+        } else {
+            [3.0, 1.0, 2.0]
+        };
+        let h = self.angle_deg.to_radians() / 2.0;
+        let w = if self.rates { 0.1 } else { 0.0 };
+        Maneuver::new(
+            RigidBody::principal(inertia).expect("paper inertia"),
+            TorqueBounds::symmetric([1.0; 3]).expect("paper bounds"),
+            [0.0, 0.0, 0.0, 1.0],
+            [0.0, 0.0, h.sin(), h.cos()],
+            [w; 3],
+            [-w; 3],
+        )
+        .expect("paper maneuver")
+    }
+}
+
+/// One reproduced row.
+#[derive(Debug, Clone, Serialize)]
+pub struct Row {
+    /// Table number.
+    pub table: usize,
+    /// `"eigenaxis"` or `"idvd"`.
+    pub method: String,
+    /// Bezier order.
+    pub order: Option<usize>,
+    /// Evaluation points.
+    pub points: Option<usize>,
+    /// Paper's `t_f`.
+    pub paper_tf: f64,
+    /// Paper's computation time (s, MATLAB 2009).
+    pub paper_time_s: Option<f64>,
+    /// Our `t_f` in the paper's setting (Eq. 20, bound at the points).
+    pub tf: f64,
+    /// `(tf - paper_tf) / paper_tf`.
+    pub rel_diff: f64,
+    /// Our solve time (s).
+    pub solve_time_s: f64,
+    /// Solver status.
+    pub status: String,
+    /// Starts run and the winner.
+    pub starts: usize,
+    /// Winning start.
+    pub best_start: usize,
+    /// Largest relative overshoot of the bound on the 10x dense grid.
+    pub dense_overshoot: f64,
+    /// `t_f` with the free positive quadratic (Eq. 36, `lambda > 0`).
+    pub tf_free: Option<f64>,
+}
+
+/// Solve every row (only the 25-point rows when `quick`).
+pub fn rows(quick: bool, mut progress: impl FnMut(&Row)) -> Vec<Row> {
+    let mut out = Vec::new();
+    for case in PAPER.iter() {
+        let m = case.maneuver();
+        if let Some(e) = case.eigenaxis {
+            let t = Instant::now();
+            let slew =
+                EigenaxisSlew::rest_to_rest(&m.body, &m.bounds, m.q0, m.qf).expect("eigenaxis");
+            let row = Row {
+                table: case.table,
+                method: "eigenaxis".into(),
+                order: None,
+                points: None,
+                paper_tf: e,
+                paper_time_s: None,
+                tf: slew.tf,
+                rel_diff: (slew.tf - e) / e,
+                solve_time_s: t.elapsed().as_secs_f64(),
+                status: "ClosedForm".into(),
+                starts: 0,
+                best_start: 0,
+                dense_overshoot: 0.0,
+                tf_free: None,
+            };
+            progress(&row);
+            out.push(row);
+        }
+        for order in [5usize, 7] {
+            let mut warm: [Option<Vec<f64>>; 2] = [None, None];
+            for &(o, n, paper_tf, paper_time) in case.idvd.iter().filter(|r| r.0 == order) {
+                if quick && n != 25 {
+                    continue;
+                }
+                let mut tfs = [0.0; 2];
+                let mut main = None;
+                for (li, law) in [SpeedLawKind::Eq20, SpeedLawKind::Eq36]
+                    .into_iter()
+                    .enumerate()
+                {
+                    let s = SlewSettings {
+                        order: o,
+                        points: n,
+                        speed_law: law,
+                        feasibility: Feasibility::Points,
+                        warm_starts: warm[li].iter().cloned().collect(),
+                        ..SlewSettings::default()
+                    };
+                    let t = Instant::now();
+                    let sol = solve(&m, &s);
+                    let el = t.elapsed().as_secs_f64();
+                    match sol {
+                        Ok(sol) => {
+                            tfs[li] = sol.tf;
+                            warm[li] = Some(sol.decision.clone());
+                            if li == 0 {
+                                main = Some((sol, el));
+                            }
+                        }
+                        Err(e) => {
+                            eprintln!("table {} order {o} N {n} {law:?}: {e}", case.table);
+                            tfs[li] = f64::NAN;
+                        }
+                    }
+                }
+                let row = match main {
+                    Some((sol, el)) => Row {
+                        table: case.table,
+                        method: "idvd".into(),
+                        order: Some(o),
+                        points: Some(n),
+                        paper_tf,
+                        paper_time_s: Some(paper_time),
+                        tf: sol.tf,
+                        rel_diff: (sol.tf - paper_tf) / paper_tf,
+                        solve_time_s: el,
+                        status: format!("{:?}", sol.status),
+                        starts: sol.starts,
+                        best_start: sol.best_start,
+                        dense_overshoot: sol.dense_violation,
+                        tf_free: Some(tfs[1]),
+                    },
+                    None => Row {
+                        table: case.table,
+                        method: "idvd".into(),
+                        order: Some(o),
+                        points: Some(n),
+                        paper_tf,
+                        paper_time_s: Some(paper_time),
+                        tf: f64::NAN,
+                        rel_diff: f64::NAN,
+                        solve_time_s: 0.0,
+                        status: "Error".into(),
+                        starts: 0,
+                        best_start: 0,
+                        dense_overshoot: f64::NAN,
+                        tf_free: Some(tfs[1]),
+                    },
+                };
+                progress(&row);
+                out.push(row);
+            }
+        }
+    }
+    out
+}
+
+/// Markdown tables, one per paper table.
+pub fn markdown(rows: &[Row]) -> String {
+    let mut s = String::new();
+    for case in PAPER.iter() {
+        let what = if case.rates {
+            ", w0 = -wf = 0.1 [1,1,1]"
+        } else {
+            ", rest to rest"
+        };
+        let _ = writeln!(
+            s,
+            "\n### Table {}: {:.0} deg about z, Case {}{what}\n",
+            case.table, case.angle_deg, case.case
+        );
+        let _ = writeln!(s, "| method | N | paper t_f | paper time (s) | our t_f | diff | our time (ms) | dense overshoot | status (start) | t_f, free lambda > 0 |");
+        let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|");
+        for r in rows.iter().filter(|r| r.table == case.table) {
+            let name = match r.order {
+                Some(o) => format!("IDVD order {o}"),
+                None => "eigenaxis".into(),
+            };
+            let _ =
+                writeln!(
+                s,
+                "| {name} | {} | {:.4} | {} | {:.4} | {:+.2}% | {:.1} | {:.2e} | {} ({}/{}) | {} |",
+                r.points.map(|n| n.to_string()).unwrap_or_else(|| "-".into()),
+                r.paper_tf,
+                r.paper_time_s.map(|t| format!("{t:.1}")).unwrap_or_else(|| "-".into()),
+                r.tf,
+                100.0 * r.rel_diff,
+                1e3 * r.solve_time_s,
+                r.dense_overshoot,
+                r.status,
+                r.best_start,
+                r.starts,
+                r.tf_free.map(|t| format!("{t:.4}")).unwrap_or_else(|| "-".into()),
+            );
+        }
+    }
+    s
+}
+
+/// The `reproduce` subcommand.
+pub fn command(
+    json: Option<PathBuf>,
+    md: Option<PathBuf>,
+    quick: bool,
+) -> Result<ExitCode, ExitCode> {
+    println!("Reproducing Tables 2-6 (IDVD in the paper's setting: Eq. 20 with a..e >= 0, torque bound at tau = linspace(0, 1, N));");
+    println!("'free' = Eq. 36 with only lambda > 0 on [0, 1]. Times are ours (this machine) beside the paper's MATLAB times.");
+    let rows = rows(quick, |r| {
+        println!(
+            "table {} {:>9} {:>5} {:>4}: paper {:.4}  ours {:.4} ({:+.2}%)  {:.1} ms  {}  overshoot {:.1e}  free {}",
+            r.table,
+            r.method,
+            r.order.map(|o| format!("n={o}")).unwrap_or_default(),
+            r.points.map(|n| n.to_string()).unwrap_or_default(),
+            r.paper_tf,
+            r.tf,
+            100.0 * r.rel_diff,
+            1e3 * r.solve_time_s,
+            r.status,
+            r.dense_overshoot,
+            r.tf_free.map(|t| format!("{t:.4}")).unwrap_or_default()
+        )
+    });
+    let md_text = markdown(&rows);
+    println!("{md_text}");
+    if let Some(p) = json {
+        std::fs::write(&p, serde_json::to_string_pretty(&rows).unwrap_or_default())
+            .map_err(|_| ExitCode::from(2))?;
+    }
+    if let Some(p) = md {
+        std::fs::write(&p, &md_text).map_err(|_| ExitCode::from(2))?;
+    }
+    let failed = rows
+        .iter()
+        .filter(|r| r.method == "idvd" && r.status != "Converged")
+        .count();
+    if failed > 0 {
+        eprintln!("{failed} IDVD rows did not converge");
+        return Ok(ExitCode::from(1));
+    }
+    Ok(ExitCode::SUCCESS)
+}
