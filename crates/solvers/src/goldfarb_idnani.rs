@@ -191,8 +191,7 @@ impl QpSolver for GoldfarbIdnani {
             r: DMatrix::zeros(n, n),
             r_norm: 1.0,
         };
-        let c1 = qp.g.trace();
-        let c2 = w.j.trace();
+        let row_norm: Vec<f64> = (0..mi).map(|i| qp.a_in.row(i).amax()).collect();
         // unconstrained minimum
         let mut x = -chol.solve(&qp.c);
         let mut f = 0.5 * qp.c.dot(&x);
@@ -249,9 +248,10 @@ impl QpSolver for GoldfarbIdnani {
                     "more than {max_iter} iterations"
                 )));
             }
-            let s: Vec<f64> = (0..mi).map(|i| slack(&x, i)).collect();
-            let psi: f64 = s.iter().map(|v| v.min(0.0)).sum();
-            if psi.abs() <= (mi as f64) * EPS * c1 * c2 * 100.0 {
+            // a row counts as violated beyond round-off of its own terms
+            let xn = x.amax();
+            let viol_tol = |i: usize| 1e-13 * (1.0 + qp.b_in[i].abs() + row_norm[i] * xn);
+            if (0..mi).all(|i| slack(&x, i) >= -viol_tol(i)) {
                 break;
             }
             excluded.iter_mut().for_each(|e| *e = false);
@@ -261,7 +261,7 @@ impl QpSolver for GoldfarbIdnani {
                 let mut ss = 0.0;
                 for i in 0..mi {
                     let si = slack(&x, i);
-                    if !active[i] && !excluded[i] && si < ss {
+                    if !active[i] && !excluded[i] && si < ss && si < -viol_tol(i) {
                         ss = si;
                         ip = Some(i);
                     }

@@ -7,6 +7,7 @@
 //! is accepted by backtracking on the l1 merit function
 //! `phi = f + mu (sum |c_eq| + sum max(0, -c_in))` over **all** inequality rows, so a
 //! screened working set never hides a violation.
+use crate::clarabel_qp::ClarabelQp;
 use crate::goldfarb_idnani::GoldfarbIdnani;
 use crate::nlp::Nlp;
 use crate::qp::{DenseQp, QpSolver};
@@ -199,6 +200,36 @@ fn evaluate<P: Nlp>(
     })
 }
 
+/// Iterations a row violated at a rejected full step stays in the working set.
+const STICKY_ITERATIONS: usize = 5;
+
+/// Accept a QP solution only if it is primal feasible and stationary to working accuracy
+/// (an active-set method can stall on degenerate, nearly dependent rows); otherwise report
+/// a failure so that the caller falls back to the interior-point backend.
+fn verified(
+    qp: &DenseQp,
+    sol: crate::qp::QpSolution,
+) -> Result<crate::qp::QpSolution, SolverError> {
+    let scale = 1.0 + qp.b_in.amax() + qp.c.amax();
+    let slack = (&qp.a_in * &sol.x - &qp.b_in)
+        .iter()
+        .fold(0.0f64, |a, &v| a.min(v));
+    let eq = (&qp.a_eq * &sol.x - &qp.b_eq).amax();
+    let r =
+        &qp.g * &sol.x + &qp.c - qp.a_in.transpose() * &sol.y_in - qp.a_eq.transpose() * &sol.y_eq;
+    let ok = slack >= -1e-9 * scale
+        && eq <= 1e-9 * scale
+        && r.amax() <= 1e-7 * scale * (1.0 + qp.g.amax() * sol.x.amax());
+    if ok {
+        Ok(sol)
+    } else {
+        Err(SolverError::QpFailed(format!(
+            "inaccurate QP solution (slack {slack:.1e}, stationarity {:.1e})",
+            r.amax()
+        )))
+    }
+}
+
 impl Sqp<GoldfarbIdnani> {
     /// SQP with the dense Goldfarb-Idnani QP solver and the given settings.
     pub fn new(settings: SqpSettings) -> Self {
@@ -271,7 +302,7 @@ impl<Q: QpSolver> Sqp<Q> {
         let mut kkt = KktResiduals::default();
         let mut iterations = 0;
         // rows violated at a rejected full step join the next working set
-        let mut sticky = vec![false; m_in];
+        let mut sticky = vec![0usize; m_in]; // iterations a row stays in the working set
         let mut bounds_rows: Vec<(usize, f64)> = Vec::new(); // (var, sign) for finite bounds
         for i in 0..n {
             if lb[i].is_finite() {
@@ -293,12 +324,12 @@ impl<Q: QpSolver> Sqp<Q> {
             }
             work.retain(|&r| r < m_in);
             for r in 0..m_in {
-                if !inw[r] && (y_in_full[r] > 0.0 || cur.c_in[r] < 0.0 || sticky[r]) {
+                if !inw[r] && (y_in_full[r] > 0.0 || cur.c_in[r] < 0.0 || sticky[r] > 0) {
                     inw[r] = true;
                     work.push(r);
                 }
             }
-            sticky.iter_mut().for_each(|v| *v = false);
+            sticky.iter_mut().for_each(|v| *v = v.saturating_sub(1));
             work.sort_unstable();
             work.dedup();
             let mw = work.len();
@@ -347,7 +378,7 @@ impl<Q: QpSolver> Sqp<Q> {
             }
             // QP: working rows, then bound rows
             let nb = bounds_rows.len();
-            let build = |elastic: bool| -> DenseQp {
+            let build = |elastic: bool, rhs: Option<&[f64]>| -> DenseQp {
                 let nv = if elastic { n + 1 } else { n };
                 let mut gq = DMatrix::zeros(nv, nv);
                 gq.view_mut((0, 0), (n, n)).copy_from(&b);
@@ -361,7 +392,10 @@ impl<Q: QpSolver> Sqp<Q> {
                 let mut b_eq = -&cur.c_eq;
                 for (i, &r) in work.iter().enumerate() {
                     a_in.view_mut((i, 0), (1, n)).copy_from(&j_w.row(i));
-                    b_in[i] = -cur.c_in[r];
+                    b_in[i] = match rhs {
+                        Some(v) => v[i],
+                        None => -cur.c_in[r],
+                    };
                     if elastic && cur.c_in[r] < 0.0 {
                         // J d + c (1 - xi) >= 0
                         a_in[(i, n)] = -cur.c_in[r];
@@ -393,7 +427,15 @@ impl<Q: QpSolver> Sqp<Q> {
                 }
             };
             let mut elastic = false;
-            let sol = match self.qp.solve(&build(false)) {
+            let first = self
+                .qp
+                .solve(&build(false, None))
+                .and_then(|sol| verified(&build(false, None), sol));
+            let first = match first {
+                Err(SolverError::QpFailed(_)) => ClarabelQp::default().solve(&build(false, None)),
+                r => r,
+            };
+            let sol = match first {
                 Ok(sol) => sol,
                 Err(SolverError::NotPositiveDefinite) if b != DMatrix::identity(n, n) => {
                     // rounding destroyed positive definiteness: restart the quasi-Newton model
@@ -403,7 +445,13 @@ impl<Q: QpSolver> Sqp<Q> {
                 }
                 Err(SolverError::QpInfeasible) | Err(SolverError::QpFailed(_)) => {
                     elastic = true;
-                    match self.qp.solve(&build(true)) {
+                    let qe = build(true, None);
+                    let r = self.qp.solve(&qe).and_then(|sol| verified(&qe, sol));
+                    let r = match r {
+                        Err(SolverError::QpFailed(_)) => ClarabelQp::default().solve(&qe),
+                        r => r,
+                    };
+                    match r {
                         Ok(sol) => sol,
                         Err(e) => {
                             status = SqpStatus::QpFailure(e.to_string());
@@ -417,6 +465,21 @@ impl<Q: QpSolver> Sqp<Q> {
                 }
             };
             let d = sol.x.rows(0, n).into_owned();
+            if std::env::var_os("SQP_DEBUG").is_some() {
+                let qp = build(elastic, None);
+                let pv = (&qp.a_in * &sol.x - &qp.b_in)
+                    .iter()
+                    .fold(0.0f64, |a, &v| a.min(v));
+                let kr = (&qp.g * &sol.x + &qp.c
+                    - qp.a_in.transpose() * &sol.y_in
+                    - qp.a_eq.transpose() * &sol.y_eq)
+                    .amax();
+                let nact = sol.y_in.iter().filter(|&&y| y > 0.0).count();
+                eprintln!(
+                    "   qp: min slack {pv:.2e} kkt {kr:.2e} active {nact} ymin {:.2e}",
+                    sol.y_in.iter().fold(0.0f64, |a, &v| a.min(v))
+                );
+            }
             let xi = if elastic { sol.x[n] } else { 0.0 };
             y_eq = sol.y_eq.iter().copied().collect();
             y_in_full.iter_mut().for_each(|v| *v = 0.0);
@@ -514,7 +577,7 @@ impl<Q: QpSolver> Sqp<Q> {
                 if alpha == 1.0 {
                     for r in 0..m_in {
                         if pt.c_in[r] < 0.0 && !inw[r] {
-                            sticky[r] = true;
+                            sticky[r] = STICKY_ITERATIONS;
                         }
                     }
                 }
@@ -523,6 +586,27 @@ impl<Q: QpSolver> Sqp<Q> {
                 if phit <= phi0 + s.armijo * alpha * dd.min(0.0) || (dd >= 0.0 && phit < phi0) {
                     accepted = Some(pt);
                     break;
+                }
+                if alpha == 1.0 && !elastic {
+                    // second-order correction against the Maratos effect: re-solve the QP with
+                    // the constraint values at x + d, c(x + d) - J d, and try x + d_soc
+                    let jd = &j_w * &d;
+                    let rhs: Vec<f64> = work
+                        .iter()
+                        .enumerate()
+                        .map(|(i, &r)| -(pt.c_in[r] - jd[i]))
+                        .collect();
+                    if let Ok(soc) = self.qp.solve(&build(false, Some(&rhs))) {
+                        let xs = clamp(&(&x + soc.x.rows(0, n)));
+                        if let Ok(ps) = evaluate(prob, &xs, m_eq, m_in) {
+                            evals += 1;
+                            let (vs, _) = violation(&ps);
+                            if ps.f + mu * vs <= phi0 + s.armijo * dd.min(0.0) {
+                                accepted = Some(ps);
+                                break;
+                            }
+                        }
+                    }
                 }
                 let denom = phit - phi0 - alpha * dd;
                 let anew = if denom > 0.0 {

@@ -21,10 +21,7 @@
 //! the semi-infinite constraint) until the dense grid is within the bound to 1e-6.
 mod problem;
 mod starts;
-#[doc(hidden)]
-pub fn starts_for_probe(m: &Maneuver, l: &Layout, n: usize, seed: u64) -> Vec<Vec<f64>> {
-    starts::starts(m, l, n, seed).unwrap()
-}
+pub use starts::starts;
 
 pub use problem::{curve_of, torque_with_basis, Layout, SlewNlp, LAMBDA_MARGIN, MAX_FREE};
 
@@ -326,28 +323,15 @@ pub fn solve(m: &Maneuver, s: &SlewSettings) -> Result<SlewSolution, AttitudeErr
             let full = layout.full(&run.x);
             let p = layout.law_params(&full).to_vec();
             let curve = curve_of(m, &layout, &full)?;
-            let (_, worst, viol) = torque_stats(m, s.speed_law, &p, &curve, s.order, &dense);
-            if worst <= 1e-7 {
-                break;
-            }
-            // continuous maxima of the violation near each violated local maximum
+            let (_, _, viol) = torque_stats(m, s.speed_law, &p, &curve, s.order, &dense);
+            // continuous maxima of the violation near every local maximum of the dense grid
             let mut added = false;
-            for j in 1..dense.len() - 1 {
-                if viol[j] > 1e-7 && viol[j] >= viol[j - 1] && viol[j] >= viol[j + 1] {
-                    let t = refine_max(
-                        |tau| torque_stats(m, s.speed_law, &p, &curve, s.order, &[tau]).1,
-                        dense[j - 1],
-                        dense[j + 1],
-                    );
-                    if !taus.iter().any(|&x| (x - t).abs() < 1e-12) {
-                        taus.push(t);
-                        added = true;
-                    }
-                }
-            }
-            for &end in &[0usize, dense.len() - 1] {
-                if viol[end] > 1e-7 {
-                    added |= !taus.contains(&dense[end]);
+            for (t, v) in continuous_maxima(&viol, &dense, |tau| {
+                torque_stats(m, s.speed_law, &p, &curve, s.order, &[tau]).1
+            }) {
+                if v > 1e-7 && !taus.iter().any(|&x| (x - t).abs() < 1e-12) {
+                    taus.push(t);
+                    added = true;
                 }
             }
             if !added {
@@ -364,7 +348,17 @@ pub fn solve(m: &Maneuver, s: &SlewSettings) -> Result<SlewSolution, AttitudeErr
     let p = layout.law_params(&full).to_vec();
     let curve = curve_of(m, &layout, &full)?;
     let (nodes, _, _) = torque_stats(m, s.speed_law, &p, &curve, s.order, &taus);
-    let (dense_max, worst, _) = torque_stats(m, s.speed_law, &p, &curve, s.order, &dense);
+    let (mut dense_max, _, viol) = torque_stats(m, s.speed_law, &p, &curve, s.order, &dense);
+    // the largest violation of the continuous torque: dense grid refined at its local maxima
+    let stat = |tau: f64| torque_stats(m, s.speed_law, &p, &curve, s.order, &[tau]);
+    let mut worst = viol.iter().copied().fold(0.0, f64::max);
+    for (t, v) in continuous_maxima(&viol, &dense, |tau| stat(tau).1) {
+        worst = worst.max(v);
+        let (mx, _, _) = stat(t);
+        for i in 0..3 {
+            dense_max[i] = dense_max[i].max(mx[i]);
+        }
+    }
     Ok(SlewSolution {
         status: run.status,
         tf: s.speed_law.final_time(&p),
@@ -382,6 +376,30 @@ pub fn solve(m: &Maneuver, s: &SlewSettings) -> Result<SlewSolution, AttitudeErr
         maneuver: m.clone(),
         settings: s.clone(),
     })
+}
+
+/// Local maxima of the bound violation between dense-grid points, refined by golden
+/// section to the continuous maximum: `(tau, violation)` for each candidate within 1e-2 of
+/// the bound, plus the end points when they violate.
+fn continuous_maxima(viol: &[f64], dense: &[f64], f: impl Fn(f64) -> f64) -> Vec<(f64, f64)> {
+    let mut out = Vec::new();
+    let n = dense.len();
+    for j in 0..n {
+        let left = j == 0 || viol[j] >= viol[j - 1];
+        let right = j + 1 == n || viol[j] >= viol[j + 1];
+        if !(left && right) || viol[j] < -1e-2 {
+            continue;
+        }
+        let (a, b) = (dense[j.saturating_sub(1)], dense[(j + 1).min(n - 1)]);
+        let t = refine_max(&f, a, b);
+        let v = f(t);
+        if v >= viol[j] {
+            out.push((t, v));
+        } else {
+            out.push((dense[j], viol[j]));
+        }
+    }
+    out
 }
 
 /// Golden-section search for the maximum of a unimodal `f` on `[a, b]`.

@@ -1,0 +1,204 @@
+//! The IDVD planner against the paper, and every returned trajectory checked against the
+//! dynamics by forward integration.
+use idvd::attitude::slew::{solve, Feasibility, Maneuver, Pin, SlewSettings};
+use idvd::attitude::{body_rates, Quat};
+use idvd::core::integrate::{integrate, Tolerances};
+use idvd::core::time_map::virtual_to_time;
+use idvd::core::{SpeedLaw, SpeedLawKind, Trajectory};
+use idvd::reproduce::PAPER;
+
+/// Integrate Euler's equations and the kinematics under the trajectory's torque samples
+/// (linear interpolation) and return the attitude error (deg) and rate error at t_f.
+fn forward_errors(m: &Maneuver, tr: &Trajectory) -> (f64, f64) {
+    let torque = |t: f64| {
+        let i = tr.t.partition_point(|&x| x <= t).clamp(1, tr.t.len() - 1);
+        let (t0, t1) = (tr.t[i - 1], tr.t[i]);
+        let s = ((t - t0) / (t1 - t0)).clamp(0.0, 1.0);
+        [0, 1, 2].map(|k| tr.controls[i - 1][k] * (1.0 - s) + tr.controls[i][k] * s)
+    };
+    let mut x = tr.states[0][..7].to_vec();
+    for w in tr.t.windows(2) {
+        x = integrate(
+            |t, x, dx| m.body.state_derivative(x, torque(t), dx),
+            w[0],
+            &x,
+            w[1],
+            Tolerances {
+                rtol: 1e-11,
+                atol: 1e-11,
+                max_steps: 100_000,
+            },
+        )
+        .unwrap();
+    }
+    let q = Quat::new(x[0], x[1], x[2], x[3]);
+    let err_deg = 2.0 * q.dot(&m.qf).abs().min(1.0).acos().to_degrees();
+    let werr = (0..3)
+        .map(|k| (x[4 + k] - m.wf[k]).abs())
+        .fold(0.0, f64::max);
+    (err_deg, werr)
+}
+
+fn settings(order: usize, points: usize, feasibility: Feasibility) -> SlewSettings {
+    SlewSettings {
+        order,
+        points,
+        feasibility,
+        ..SlewSettings::default()
+    }
+}
+
+#[test]
+fn table2_order5_paper_setting_matches_the_paper() {
+    let case = &PAPER[0];
+    let m = case.maneuver();
+    let sol = solve(&m, &settings(5, 25, Feasibility::Points)).unwrap();
+    let paper = case.idvd[0].2;
+    assert!(sol.status.is_converged(), "{:?}", sol.status);
+    assert!(sol.tf <= paper * 1.005, "t_f {} vs paper {paper}", sol.tf);
+    // bound at the evaluation points, overshoot between them (the paper's setting)
+    assert!(sol.max_abs_torque_nodes.iter().all(|&t| t <= 1.0 + 1e-9));
+    assert!(
+        sol.dense_violation > 1e-4,
+        "a 25-point solution should overshoot between points"
+    );
+    // the eigenaxis row, closed form
+    let eig = idvd::attitude::EigenaxisSlew::rest_to_rest(&m.body, &m.bounds, m.q0, m.qf).unwrap();
+    assert!((eig.tf - case.eigenaxis.unwrap()).abs() < 5e-5);
+    assert!(sol.tf < eig.tf);
+}
+
+#[test]
+fn continuous_mode_bounds_the_dense_grid_and_integrates_to_the_target() {
+    let m = PAPER[1].maneuver(); // Case 2, 180 deg
+    let sol = solve(&m, &settings(5, 25, Feasibility::Continuous)).unwrap();
+    assert!(sol.status.is_converged());
+    assert!(
+        sol.dense_violation <= 1e-6,
+        "dense violation {}",
+        sol.dense_violation
+    );
+    assert!(sol.tf <= PAPER[1].idvd[0].2 * 1.01);
+    let tr = sol.trajectory(Some(2001)).unwrap();
+    // the samples are consistent with the dynamics and reach the target
+    let (qerr, werr) = forward_errors(&m, &tr);
+    assert!(
+        qerr < 0.05 && werr < 1e-3,
+        "attitude error {qerr} deg, rate error {werr}"
+    );
+    // and with the analytic trajectory: states from the curve equal the sampled ones
+    let p = &sol.speed_params;
+    for (i, &tau) in tr.tau.iter().enumerate().step_by(200) {
+        let y = virtual_to_time(&sol.curve.jet(tau, 2), SpeedLawKind::Eq20.lambda(p, tau));
+        let r = body_rates(&y);
+        for k in 0..3 {
+            assert!((tr.states[i][4 + k] - r.omega[k]).abs() < 1e-12);
+        }
+    }
+}
+
+#[test]
+fn track_to_track_order7_reaches_the_rates() {
+    let case = &PAPER[4];
+    let m = case.maneuver();
+    let s = SlewSettings {
+        starts: 4,
+        ..settings(7, 25, Feasibility::Points)
+    };
+    let sol = solve(&m, &s).unwrap();
+    assert!(sol.status.is_converged());
+    assert!(
+        sol.tf <= case.idvd[3].2 * 1.005,
+        "t_f {} vs paper {}",
+        sol.tf,
+        case.idvd[3].2
+    );
+    let tr = sol.trajectory(Some(2001)).unwrap();
+    let (qerr, werr) = forward_errors(&m, &tr);
+    assert!(
+        qerr < 0.05 && werr < 1e-3,
+        "attitude error {qerr} deg, rate error {werr}"
+    );
+    let first = &tr.states[0];
+    let last = tr.states.last().unwrap();
+    for k in 0..3 {
+        assert!((first[4 + k] - 0.1).abs() < 1e-10 && (last[4 + k] + 0.1).abs() < 1e-10);
+    }
+}
+
+#[test]
+fn pinned_zero_jerk_is_honoured() {
+    let m = PAPER[2].maneuver();
+    let pins = vec![
+        Pin {
+            at_end: false,
+            derivative: 2,
+            value: [0.0; 3],
+        },
+        Pin {
+            at_end: true,
+            derivative: 2,
+            value: [0.0; 3],
+        },
+    ];
+    let s = SlewSettings {
+        pins,
+        starts: 3,
+        ..settings(7, 25, Feasibility::Points)
+    };
+    let sol = solve(&m, &s).unwrap();
+    assert!(sol.status.is_converged());
+    for tau in [0.0, 1.0] {
+        let y = virtual_to_time(
+            &sol.curve.jet(tau, 3),
+            SpeedLawKind::Eq20.lambda(&sol.speed_params, tau),
+        );
+        let r = body_rates(&y);
+        assert!(
+            r.jerk.iter().all(|j| j.abs() < 1e-9),
+            "jerk at {tau}: {:?}",
+            r.jerk
+        );
+    }
+}
+
+#[test]
+fn unreachable_pinned_acceleration_is_a_typed_error() {
+    let m = PAPER[0].maneuver();
+    let pins = vec![Pin {
+        at_end: false,
+        derivative: 1,
+        value: [0.0, 0.0, 2.0],
+    }];
+    let s = SlewSettings {
+        pins,
+        ..settings(5, 25, Feasibility::Points)
+    };
+    assert!(matches!(
+        solve(&m, &s),
+        Err(idvd::attitude::AttitudeError::Unmatchable(_))
+    ));
+}
+
+/// Every IDVD row of Tables 2-6 in the paper's setting (slow: run with
+/// `cargo test --release --test planner -- --ignored`).
+#[test]
+#[ignore]
+fn every_paper_row_within_half_a_percent() {
+    let rows = idvd::reproduce::rows(false, |_| {});
+    for r in rows.iter().filter(|r| r.method == "idvd") {
+        assert_eq!(r.status, "Converged", "{r:?}");
+        assert!(
+            r.rel_diff <= 0.005,
+            "table {} order {:?} N {:?}: {} vs {}",
+            r.table,
+            r.order,
+            r.points,
+            r.tf,
+            r.paper_tf
+        );
+    }
+    for r in rows.iter().filter(|r| r.method == "eigenaxis") {
+        assert!(r.rel_diff.abs() < 2e-5);
+    }
+}
