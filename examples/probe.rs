@@ -20,7 +20,7 @@ fn main() {
         .and_then(|a| a.parse().ok())
         .unwrap_or(5);
     let layout = Layout::new(order, SpeedLawKind::Eq20, &[]).unwrap();
-    let starts = idvd::attitude::slew::starts(&m, &layout, 16, 1).unwrap();
+    let starts = idvd::attitude::slew::starts(&m, &layout, 16, 1, true).unwrap();
     let only: Option<usize> = std::env::args().nth(2).and_then(|a| a.parse().ok());
     for (i, x0) in starts.iter().enumerate() {
         if only.is_some_and(|o| o != i) {

@@ -299,6 +299,18 @@ impl SpeedLawKind {
         p.iter().map(|v| v * s).collect()
     }
 
+    /// Parameters of this kind that give the quadratic `q`, when it is in the kind's
+    /// admissible set (Eq. 20 and its cone need `q` in the cone of [`Eq20`]).
+    pub fn from_quadratic(&self, q: Quadratic<f64>) -> Option<Vec<f64>> {
+        let cone = [q.c0, q.c0 + 0.5 * q.c1, q.c0 + q.c1 + q.c2];
+        let in_cone = cone.iter().all(|&v| v >= 0.0) && cone[1] <= cone[0] + cone[2];
+        match self {
+            Self::Eq36 => Some(vec![q.c0, q.c1, q.c2]),
+            Self::Eq20Cone => in_cone.then(|| cone.to_vec()),
+            Self::Eq20 => in_cone.then(|| Eq20Cone::to_eq20(&cone).to_vec()),
+        }
+    }
+
     /// The polynomial coefficients of the law.
     pub fn quadratic<T: Scalar>(&self, p: &[T]) -> Quadratic<T> {
         match self {

@@ -200,6 +200,21 @@ fn evaluate<P: Nlp>(
     })
 }
 
+/// `B` with its eigenvalues raised to at least `rel` times the largest one.
+fn clamp_spectrum(b: DMatrix<f64>, rel: f64) -> DMatrix<f64> {
+    let n = b.nrows();
+    let eig = b.symmetric_eigen();
+    let top = eig.eigenvalues.amax();
+    if !top.is_finite() || top <= 0.0 {
+        return DMatrix::identity(n, n);
+    }
+    let floor = rel * top;
+    let mut e = eig;
+    e.eigenvalues.iter_mut().for_each(|v| *v = v.max(floor));
+    let r = e.recompose();
+    (&r + r.transpose()) * 0.5
+}
+
 /// Iterations a row violated at a rejected full step stays in the working set.
 const STICKY_ITERATIONS: usize = 5;
 
@@ -373,6 +388,10 @@ impl<Q: QpSolver> Sqp<Q> {
                     if sr > 1e-300 {
                         b = &b - (&bs * bs.transpose()) / sbs + (&r * r.transpose()) / sr;
                         b = (&b + b.transpose()) * 0.5;
+                        // repeated damping shrinks the curvature of flat directions
+                        // geometrically until rounding makes B indefinite: keep
+                        // cond(B) <= 1e8 by clamping its eigenvalues
+                        b = clamp_spectrum(b, 1e-8);
                     }
                 }
             }
@@ -465,21 +484,6 @@ impl<Q: QpSolver> Sqp<Q> {
                 }
             };
             let d = sol.x.rows(0, n).into_owned();
-            if std::env::var_os("SQP_DEBUG").is_some() {
-                let qp = build(elastic, None);
-                let pv = (&qp.a_in * &sol.x - &qp.b_in)
-                    .iter()
-                    .fold(0.0f64, |a, &v| a.min(v));
-                let kr = (&qp.g * &sol.x + &qp.c
-                    - qp.a_in.transpose() * &sol.y_in
-                    - qp.a_eq.transpose() * &sol.y_eq)
-                    .amax();
-                let nact = sol.y_in.iter().filter(|&&y| y > 0.0).count();
-                eprintln!(
-                    "   qp: min slack {pv:.2e} kkt {kr:.2e} active {nact} ymin {:.2e}",
-                    sol.y_in.iter().fold(0.0f64, |a, &v| a.min(v))
-                );
-            }
             let xi = if elastic { sol.x[n] } else { 0.0 };
             y_eq = sol.y_eq.iter().copied().collect();
             y_in_full.iter_mut().for_each(|v| *v = 0.0);
@@ -615,9 +619,6 @@ impl<Q: QpSolver> Sqp<Q> {
                     0.5 * alpha
                 };
                 alpha = anew.clamp(0.1 * alpha, 0.5 * alpha);
-            }
-            if std::env::var_os("SQP_DEBUG").is_some() {
-                eprintln!("k {k} f {:.12} alpha {alpha:.3e} dd {dd:.3e} mu {mu:.3e} |d| {:.3e} viol {v1:.3e} elastic {elastic} w {mw} stat {:.3e}", cur.f, d.amax(), kkt.stationarity);
             }
             let Some(pt) = accepted else {
                 if b != DMatrix::identity(n, n) {

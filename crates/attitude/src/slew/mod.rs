@@ -19,11 +19,14 @@
 //! [`Feasibility::Continuous`] adds the continuous maxima of every violated torque
 //! component on a dense grid as evaluation points and re-solves (an exchange method for
 //! the semi-infinite constraint) until the dense grid is within the bound to 1e-6.
+mod fast;
 mod problem;
 mod starts;
 pub use starts::starts;
 
-pub use problem::{curve_of, torque_with_basis, Layout, SlewNlp, LAMBDA_MARGIN, MAX_FREE};
+pub use problem::{
+    curve_from_parts, curve_of, torque_with_basis, Layout, SlewNlp, LAMBDA_MARGIN, MAX_FREE,
+};
 
 use crate::bernstein::cumulative;
 use crate::{AttitudeError, Quat, QuatBezier, RigidBody, TorqueBounds};
@@ -133,6 +136,8 @@ pub struct SlewSettings {
     pub dense_factor: usize,
     /// SQP settings.
     pub sqp: SqpSettings,
+    /// Also start rest-to-rest maneuvers from the paper's guess (an eigenaxis KKT point).
+    pub paper_guess: bool,
     /// Extra starting points (full decision vectors, e.g. a solution at fewer points),
     /// tried before the generated ones.
     pub warm_starts: Vec<Vec<f64>>,
@@ -150,6 +155,7 @@ impl Default for SlewSettings {
             pins: vec![],
             dense_factor: 10,
             sqp: SqpSettings::default().max_iter(300).tol(1e-9),
+            paper_guess: false,
             warm_starts: vec![],
         }
     }
@@ -174,7 +180,8 @@ pub struct SlewSolution {
     pub iterations: usize,
     /// Starts run.
     pub starts: usize,
-    /// Index of the winning start (warm starts first, then 0 = the paper's guess, ...).
+    /// Index of the winning start (warm starts first, then the generated ones in the order of
+    /// [`starts()`]).
     pub best_start: usize,
     /// Exchange rounds of the continuous mode (0 in points mode).
     pub refinements: usize,
@@ -295,16 +302,27 @@ pub fn solve(m: &Maneuver, s: &SlewSettings) -> Result<SlewSolution, AttitudeErr
     let mut taus = linspace(s.points);
     let mut start_points: Vec<Vec<f64>> = Vec::new();
     for w in &s.warm_starts {
-        if w.len() != layout.template.len() || w.iter().any(|v| !v.is_finite()) {
-            return Err(AttitudeError::Unmatchable(format!(
-                "warm start has {} entries, expected {}",
-                w.len(),
-                layout.template.len()
-            )));
+        if w.iter().any(|v| !v.is_finite()) {
+            return Err(AttitudeError::NotFinite("warm start"));
         }
-        start_points.push(layout.reduce(w));
+        match layout.from_user(w) {
+            Some(full) => start_points.push(layout.reduce(&full)),
+            None => {
+                return Err(AttitudeError::Unmatchable(format!(
+                    "warm start of {} entries is not an admissible {} decision vector",
+                    w.len(),
+                    s.speed_law.name()
+                )))
+            }
+        }
     }
-    start_points.extend(starts::starts(m, &layout, s.starts.max(1), s.seed)?);
+    start_points.extend(starts::starts(
+        m,
+        &layout,
+        s.starts.max(1),
+        s.seed,
+        s.paper_guess,
+    )?);
     let mut best: Option<(usize, Run)> = None;
     let mut iterations = 0;
     for (i, x0) in start_points.iter().enumerate() {
@@ -323,11 +341,11 @@ pub fn solve(m: &Maneuver, s: &SlewSettings) -> Result<SlewSolution, AttitudeErr
             let full = layout.full(&run.x);
             let p = layout.law_params(&full).to_vec();
             let curve = curve_of(m, &layout, &full)?;
-            let (_, _, viol) = torque_stats(m, s.speed_law, &p, &curve, s.order, &dense);
+            let (_, _, viol) = torque_stats(m, layout.law, &p, &curve, s.order, &dense);
             // continuous maxima of the violation near every local maximum of the dense grid
             let mut added = false;
             for (t, v) in continuous_maxima(&viol, &dense, |tau| {
-                torque_stats(m, s.speed_law, &p, &curve, s.order, &[tau]).1
+                torque_stats(m, layout.law, &p, &curve, s.order, &[tau]).1
             }) {
                 if v > 1e-7 && !taus.iter().any(|&x| (x - t).abs() < 1e-12) {
                     taus.push(t);
@@ -347,10 +365,10 @@ pub fn solve(m: &Maneuver, s: &SlewSettings) -> Result<SlewSolution, AttitudeErr
     let full = layout.full(&run.x);
     let p = layout.law_params(&full).to_vec();
     let curve = curve_of(m, &layout, &full)?;
-    let (nodes, _, _) = torque_stats(m, s.speed_law, &p, &curve, s.order, &taus);
-    let (mut dense_max, _, viol) = torque_stats(m, s.speed_law, &p, &curve, s.order, &dense);
+    let (nodes, _, _) = torque_stats(m, layout.law, &p, &curve, s.order, &taus);
+    let (mut dense_max, _, viol) = torque_stats(m, layout.law, &p, &curve, s.order, &dense);
     // the largest violation of the continuous torque: dense grid refined at its local maxima
-    let stat = |tau: f64| torque_stats(m, s.speed_law, &p, &curve, s.order, &[tau]);
+    let stat = |tau: f64| torque_stats(m, layout.law, &p, &curve, s.order, &[tau]);
     let mut worst = viol.iter().copied().fold(0.0, f64::max);
     for (t, v) in continuous_maxima(&viol, &dense, |tau| stat(tau).1) {
         worst = worst.max(v);
@@ -359,11 +377,14 @@ pub fn solve(m: &Maneuver, s: &SlewSettings) -> Result<SlewSolution, AttitudeErr
             dense_max[i] = dense_max[i].max(mx[i]);
         }
     }
+    let tf = layout.law.final_time(&p);
+    let decision = layout.to_user(&full);
+    let speed_params = decision[6 * layout.orders_per_end()..].to_vec();
     Ok(SlewSolution {
         status: run.status,
-        tf: s.speed_law.final_time(&p),
-        decision: full,
-        speed_params: p,
+        tf,
+        decision,
+        speed_params,
         curve,
         taus,
         iterations,

@@ -1,12 +1,13 @@
 //! The attitude IDVD problem as an [`Nlp`]: decision vector, constraints and exact
 //! derivatives (forward-mode num-dual, `DualSVec64<N>`).
+use super::fast::Prepared;
 use super::{Maneuver, Pin};
 use crate::bernstein::cumulative;
 use crate::boundary::{match_boundary, BoundaryCondition};
 use crate::rigid_body::body_rates;
 use crate::{AttitudeError, QuatBezier};
 use flatness_core::time_map::virtual_to_time;
-use flatness_core::{Scalar, SpeedLaw, SpeedLawKind};
+use flatness_core::{Jet, Quadratic, Scalar, SpeedLaw, SpeedLawKind};
 use nalgebra::{Const, DMatrix, U1};
 use num_dual::{Derivative, DualSVec64};
 use solvers::{Nlp, NlpDims, SolverError};
@@ -20,8 +21,12 @@ pub const LAMBDA_MARGIN: f64 = 1e-8;
 pub struct Layout {
     /// Bezier order `n = 2k + 1`.
     pub order: usize,
-    /// Speed law.
+    /// Speed law the optimiser works on: Eq. 20 is replaced by [`SpeedLawKind::Eq20Cone`],
+    /// the same admissible set without Eq. 20's two redundant directions (which make a
+    /// quasi-Newton Hessian singular).
     pub law: SpeedLawKind,
+    /// Speed law of the user's decision vectors.
+    pub user_law: SpeedLawKind,
     /// Full vector with pinned values filled in.
     pub template: Vec<f64>,
     /// Indices of the free entries of the full vector (the NLP variables).
@@ -35,7 +40,12 @@ impl Layout {
     }
 
     /// Build the layout, pinning the requested boundary derivatives.
-    pub fn new(order: usize, law: SpeedLawKind, pins: &[Pin]) -> Result<Self, AttitudeError> {
+    pub fn new(order: usize, user_law: SpeedLawKind, pins: &[Pin]) -> Result<Self, AttitudeError> {
+        let law = if user_law == SpeedLawKind::Eq20 {
+            SpeedLawKind::Eq20Cone
+        } else {
+            user_law
+        };
         if order < 3 || order % 2 == 0 {
             return Err(AttitudeError::BadOrder(order));
         }
@@ -63,6 +73,7 @@ impl Layout {
         Ok(Self {
             order,
             law,
+            user_law,
             template,
             free,
         })
@@ -80,6 +91,32 @@ impl Layout {
     /// NLP variables from a full vector.
     pub fn reduce(&self, full: &[f64]) -> Vec<f64> {
         self.free.iter().map(|&i| full[i]).collect()
+    }
+
+    /// A full vector in the user's speed law from the optimiser's.
+    pub fn to_user(&self, full: &[f64]) -> Vec<f64> {
+        let nb = 6 * self.orders_per_end();
+        let q = self.law.quadratic(&full[nb..]);
+        let mut out = full[..nb].to_vec();
+        let p = self
+            .user_law
+            .from_quadratic(q)
+            .unwrap_or_else(|| full[nb..].to_vec());
+        out.extend(p);
+        out
+    }
+
+    /// A full vector in the optimiser's speed law from the user's (`None` when the law is
+    /// outside the admissible set or the length is wrong).
+    pub fn from_user(&self, full: &[f64]) -> Option<Vec<f64>> {
+        let nb = 6 * self.orders_per_end();
+        if full.len() != nb + self.user_law.n_params() {
+            return None;
+        }
+        let q = self.user_law.quadratic(&full[nb..]);
+        let mut out = full[..nb].to_vec();
+        out.extend(self.law.from_quadratic(q)?);
+        Some(out)
     }
 
     /// Speed-law parameters within a full vector.
@@ -110,16 +147,27 @@ pub fn curve_of<T: Scalar>(
     layout: &Layout,
     full: &[T],
 ) -> Result<QuatBezier<T>, AttitudeError> {
+    let nb = 6 * layout.orders_per_end();
+    curve_from_parts(m, layout, &full[..nb], &layout.law.quadratic(&full[nb..]))
+}
+
+/// The curve from the boundary derivatives `[start..., end...]` and the speed law's
+/// polynomial (what the torque really depends on).
+pub fn curve_from_parts<T: Scalar>(
+    m: &Maneuver,
+    layout: &Layout,
+    boundary: &[T],
+    q: &Quadratic<T>,
+) -> Result<QuatBezier<T>, AttitudeError> {
     let per_end = layout.orders_per_end();
     let k = per_end + 1;
-    let p = layout.law_params(full);
     let rates = |w: [f64; 3], off: usize| -> Vec<[T; 3]> {
         let mut r = vec![w.map(T::cst)];
         for j in 0..per_end {
             r.push([
-                full[off + 3 * j],
-                full[off + 3 * j + 1],
-                full[off + 3 * j + 2],
+                boundary[off + 3 * j],
+                boundary[off + 3 * j + 1],
+                boundary[off + 3 * j + 2],
             ]);
         }
         r
@@ -132,9 +180,13 @@ pub fn curve_of<T: Scalar>(
         q: crate::Quat::from_f64(m.qf),
         rates: rates(m.wf, 3 * per_end),
     };
-    let lam0 = layout.law.taylor(p, T::zero(), k);
-    let lam1 = layout.law.taylor(p, T::one(), k);
-    match_boundary(layout.order, &start, &end, &lam0, &lam1)
+    match_boundary(
+        layout.order,
+        &start,
+        &end,
+        &q.taylor(T::zero(), k),
+        &q.taylor(T::one(), k),
+    )
 }
 
 /// Torque at a virtual argument with a precomputed basis (Eqs. 21-23 corrected).
@@ -152,14 +204,32 @@ pub fn torque_with_basis<T: Scalar>(
     m.body.torque(r.omega, r.alpha)
 }
 
+/// Torque from `[q, q', q'']` and `[lambda, lambda', lambda'']` (Eqs. 21-23 corrected).
+fn torque_of_jet<T: Scalar>(m: &Maneuver, jet: [crate::Quat<T>; 3], lam: [T; 3]) -> [T; 3] {
+    let zero = crate::Quat::new(T::zero(), T::zero(), T::zero(), T::zero());
+    let y = virtual_to_time(&Jet::new([jet[0], jet[1], jet[2], zero], 2), lam);
+    let r = body_rates(&y);
+    m.body.torque(r.omega, r.alpha)
+}
+
 /// The NLP over the free decision variables: `min t_f` s.t. torque bounds at `taus`
 /// (two rows per axis and point, normalised by the bound) and speed-law positivity.
+///
+/// Jacobians use forward-mode duals over the *effective* variables -- the free boundary
+/// derivatives and the three polynomial coefficients of the speed law -- and the constant
+/// map from the law's parameters to its coefficients (all laws here are linear in `p`).
 pub struct SlewNlp<'a> {
     man: &'a Maneuver,
     layout: &'a Layout,
     taus: Vec<f64>,
     basis: Vec<Vec<[f64; 4]>>,
     n_law_rows: usize,
+    identity: Vec<bool>,
+    /// Free variables that are boundary derivatives (positions in `x`) and law parameters.
+    free_boundary: Vec<usize>,
+    free_law: Vec<usize>,
+    /// `d(c0, c1, c2) / d(free law parameter)`.
+    coeff_map: Vec<[f64; 3]>,
     /// Screening threshold of the working set.
     pub screen: f64,
 }
@@ -169,13 +239,33 @@ impl<'a> SlewNlp<'a> {
     pub fn new(man: &'a Maneuver, layout: &'a Layout, taus: Vec<f64>) -> Self {
         let basis = taus.iter().map(|&t| cumulative(layout.order, t)).collect();
         let n_law_rows = layout.law.positivity(&layout.law.constant(1.0)).len();
+        let mut identity = vec![false; layout.order];
+        identity[0] = man.w0 == [0.0; 3];
+        identity[layout.order - 1] = man.wf == [0.0; 3];
+        let nb = 6 * layout.orders_per_end();
+        let (mut free_boundary, mut free_law, mut coeff_map) = (vec![], vec![], vec![]);
+        for (k, &i) in layout.free.iter().enumerate() {
+            if i < nb {
+                free_boundary.push(k);
+            } else {
+                free_law.push(k);
+                let mut e = vec![0.0; layout.law.n_params()];
+                e[i - nb] = 1.0;
+                let q = layout.law.quadratic(&e);
+                coeff_map.push([q.c0, q.c1, q.c2]);
+            }
+        }
         Self {
             man,
             layout,
             taus,
             basis,
             n_law_rows,
-            screen: 0.5,
+            identity,
+            free_boundary,
+            free_law,
+            coeff_map,
+            screen: 0.1,
         }
     }
 
@@ -206,6 +296,10 @@ impl<'a> SlewNlp<'a> {
             .collect()
     }
 
+    fn seed<const N: usize>(v: f64, i: usize) -> DualSVec64<N> {
+        DualSVec64::<N>::new(v, Derivative::derivative_generic(Const::<N>, U1, i))
+    }
+
     fn jacobian_n<const N: usize>(
         &self,
         x: &[f64],
@@ -213,47 +307,70 @@ impl<'a> SlewNlp<'a> {
         j_in: &mut DMatrix<f64>,
     ) -> Result<(), SolverError> {
         let nf = x.len();
-        let xd: Vec<DualSVec64<N>> = (0..nf)
-            .map(|i| DualSVec64::<N>::new(x[i], Derivative::derivative_generic(Const::<N>, U1, i)))
+        let nb = 6 * self.layout.orders_per_end();
+        let full = self.layout.full(x);
+        // effective variables: free boundary derivatives, then c0, c1, c2
+        let nbf = self.free_boundary.len();
+        let mut boundary: Vec<DualSVec64<N>> = full[..nb]
+            .iter()
+            .map(|&v| DualSVec64::<N>::from(v))
             .collect();
-        let full = self.layout.full(&xd);
-        let p = self.layout.law_params(&full).to_vec();
-        let curve = curve_of(self.man, self.layout, &full)
-            .map_err(|e| SolverError::Invalid(e.to_string()))?;
-        let grad = |d: &DualSVec64<N>, out: &mut [f64]| {
-            let e = d.eps.unwrap_generic(Const::<N>, U1);
-            out[..nf].copy_from_slice(&e.as_slice()[..nf]);
+        for (e, &k) in self.free_boundary.iter().enumerate() {
+            let i = self.layout.free[k];
+            boundary[i] = Self::seed::<N>(full[i], e);
+        }
+        let q = self.layout.law.quadratic(&full[nb..]);
+        let qd = Quadratic {
+            c0: Self::seed::<N>(q.c0, nbf),
+            c1: Self::seed::<N>(q.c1, nbf + 1),
+            c2: Self::seed::<N>(q.c2, nbf + 2),
         };
-        let law = self.law_rows(&p);
+        let curve = curve_from_parts(self.man, self.layout, &boundary, &qd)
+            .map_err(|e| SolverError::Invalid(e.to_string()))?;
+        let prep = Prepared::new(&curve, &self.identity);
+        // law rows: duals over the free law parameters directly (cheap, no curve)
+        let mut pl: Vec<DualSVec64<N>> = full[nb..]
+            .iter()
+            .map(|&v| DualSVec64::<N>::from(v))
+            .collect();
+        for (e, &k) in self.free_law.iter().enumerate() {
+            pl[self.layout.free[k] - nb] = Self::seed::<N>(full[self.layout.free[k]], e);
+        }
+        let law = self.law_rows(&pl);
         let nt = self.n_torque_rows();
         let mut cache: Option<(usize, [DualSVec64<N>; 6])> = None;
-        let mut buf = vec![0.0; nf];
-        for (k, &r) in rows.iter().enumerate() {
-            let d = if r < nt {
+        for (row, &r) in rows.iter().enumerate() {
+            for c in 0..nf {
+                j_in[(row, c)] = 0.0;
+            }
+            if r < nt {
                 let j = r / 6;
                 if cache.as_ref().is_none_or(|c| c.0 != j) {
-                    let t = torque_with_basis(
+                    let t = torque_of_jet(
                         self.man,
-                        self.layout.law,
-                        &p,
-                        &curve,
-                        self.taus[j],
-                        &self.basis[j],
+                        prep.jet2(&self.basis[j]),
+                        qd.eval(DualSVec64::<N>::from(self.taus[j])),
                     );
                     let mut six = [DualSVec64::<N>::from(0.0); 6];
                     self.rows_of_torque(t, &mut six);
                     cache = Some((j, six));
                 }
-                cache
-                    .as_ref()
-                    .map(|c| c.1[r % 6])
-                    .unwrap_or(DualSVec64::<N>::from(0.0))
+                let Some((_, six)) = cache.as_ref() else {
+                    continue;
+                };
+                let e = six[r % 6].eps.unwrap_generic(Const::<N>, U1);
+                for (ei, &k) in self.free_boundary.iter().enumerate() {
+                    j_in[(row, k)] = e[ei];
+                }
+                for (li, &k) in self.free_law.iter().enumerate() {
+                    let m = self.coeff_map[li];
+                    j_in[(row, k)] = e[nbf] * m[0] + e[nbf + 1] * m[1] + e[nbf + 2] * m[2];
+                }
             } else {
-                law[r - nt]
-            };
-            grad(&d, &mut buf);
-            for c in 0..nf {
-                j_in[(k, c)] = buf[c];
+                let e = law[r - nt].eps.unwrap_generic(Const::<N>, U1);
+                for (li, &k) in self.free_law.iter().enumerate() {
+                    j_in[(row, k)] = e[li];
+                }
             }
         }
         Ok(())
@@ -261,9 +378,7 @@ impl<'a> SlewNlp<'a> {
 
     fn gradient_n<const N: usize>(&self, x: &[f64], g: &mut [f64]) {
         let nf = x.len();
-        let xd: Vec<DualSVec64<N>> = (0..nf)
-            .map(|i| DualSVec64::<N>::new(x[i], Derivative::derivative_generic(Const::<N>, U1, i)))
-            .collect();
+        let xd: Vec<DualSVec64<N>> = (0..nf).map(|i| Self::seed::<N>(x[i], i)).collect();
         let full = self.layout.full(&xd);
         let tf = self.layout.law.final_time(self.layout.law_params(&full));
         let e = tf.eps.unwrap_generic(Const::<N>, U1);
@@ -274,12 +389,14 @@ impl<'a> SlewNlp<'a> {
 macro_rules! dispatch {
     ($n:expr, $self:ident . $f:ident :: <N> ( $($arg:expr),* )) => {
         match $n {
-            0..=4 => $self.$f::<4>($($arg),*),
-            5..=8 => $self.$f::<8>($($arg),*),
-            9..=12 => $self.$f::<12>($($arg),*),
-            13..=16 => $self.$f::<16>($($arg),*),
-            17..=20 => $self.$f::<20>($($arg),*),
-            21..=24 => $self.$f::<24>($($arg),*),
+            0..=3 => $self.$f::<3>($($arg),*),
+            4..=6 => $self.$f::<6>($($arg),*),
+            7..=9 => $self.$f::<9>($($arg),*),
+            10..=12 => $self.$f::<12>($($arg),*),
+            13..=15 => $self.$f::<15>($($arg),*),
+            16..=18 => $self.$f::<18>($($arg),*),
+            19..=21 => $self.$f::<21>($($arg),*),
+            22..=24 => $self.$f::<24>($($arg),*),
             25..=32 => $self.$f::<32>($($arg),*),
             _ => $self.$f::<48>($($arg),*),
         }
@@ -308,21 +425,16 @@ impl Nlp for SlewNlp<'_> {
         let law = self.law_rows(p);
         let nt = self.n_torque_rows();
         c_in[nt..].copy_from_slice(&law);
-        // outside the admissible speed laws the curve is undefined: report rows only
+        // outside the admissible speed laws the curve is undefined
         if self.layout.law.min_on_unit(p).0 <= 0.0 {
             return Err(SolverError::Invalid("speed law not positive".into()));
         }
+        let q = self.layout.law.quadratic(p);
         let curve = curve_of(self.man, self.layout, &full)
             .map_err(|e| SolverError::Invalid(e.to_string()))?;
+        let prep = Prepared::new(&curve, &self.identity);
         for j in 0..self.taus.len() {
-            let t = torque_with_basis(
-                self.man,
-                self.layout.law,
-                p,
-                &curve,
-                self.taus[j],
-                &self.basis[j],
-            );
+            let t = torque_of_jet(self.man, prep.jet2(&self.basis[j]), q.eval(self.taus[j]));
             self.rows_of_torque(t, &mut c_in[6 * j..6 * j + 6]);
         }
         Ok(self.layout.law.final_time(p))
@@ -340,7 +452,11 @@ impl Nlp for SlewNlp<'_> {
         _j_eq: &mut DMatrix<f64>,
         j_in: &mut DMatrix<f64>,
     ) -> Result<(), SolverError> {
-        dispatch!(x.len(), self.jacobian_n::<N>(x, rows, j_in))
+        let ne = self.free_boundary.len() + 3;
+        dispatch!(
+            ne.max(self.free_law.len()),
+            self.jacobian_n::<N>(x, rows, j_in)
+        )
     }
 
     /// Semi-infinite screening: for each torque row sequence (axis, side) the discrete

@@ -43,16 +43,19 @@ fn torque_ratio(m: &Maneuver, layout: &Layout, full: &[f64]) -> Result<f64, Atti
 
 /// `count` starting points (NLP variables) for the maneuver.
 ///
-/// * 0: the paper's guess, `a = 1 / (2 phi)`, all boundary derivatives and other
-///   speed-law parameters zero (an eigenaxis slew);
-/// * 1: the same shape with the speed scaled so that the largest torque meets the bound;
-/// * 2..: seeded random boundary accelerations of up to half the bound over the inertia,
-///   with the scaled speed law.
+/// * For maneuvers with a nonzero boundary rate: first the paper's guess, `a = 1 / (2 phi)`
+///   with all boundary derivatives and other speed-law parameters zero, then the same shape
+///   with the speed scaled so that the largest torque meets the bound.
+/// * For rest-to-rest maneuvers both are eigenaxis slews and, by symmetry, KKT points of the
+///   NLP (the "trap" of the errata): they are left out unless `paper_guess` is set.
+/// * Then seeded random boundary accelerations of up to half the bound over the inertia
+///   (jerks smaller), with the scaled speed law.
 pub fn starts(
     m: &Maneuver,
     layout: &Layout,
     count: usize,
     seed: u64,
+    paper_guess: bool,
 ) -> Result<Vec<Vec<f64>>, AttitudeError> {
     let phi = m.angle().max(1e-3);
     let per_end = layout.orders_per_end();
@@ -60,7 +63,6 @@ pub fn starts(
     let mut paper = layout.template.clone();
     let p0 = layout.law.constant(1.0 / (2.0 * phi));
     paper[nb..].copy_from_slice(&p0);
-    let mut out = vec![layout.reduce(&paper)];
     // scale the speed: torque ~ lambda^2 for rest-to-rest; iterate for nonzero rates
     let mut scaled = paper.clone();
     for _ in 0..6 {
@@ -75,8 +77,12 @@ pub fn starts(
             break;
         }
     }
-    if count > 1 {
-        out.push(layout.reduce(&scaled));
+    let mut out = Vec::new();
+    if paper_guess || !m.rest_to_rest() {
+        out.push(layout.reduce(&paper));
+        if count > 1 {
+            out.push(layout.reduce(&scaled));
+        }
     }
     let inertia = m.body.inertia();
     let mut rng = SplitMix(seed);
