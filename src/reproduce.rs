@@ -205,12 +205,24 @@ pub fn rows(quick: bool, mut progress: impl FnMut(&Row)) -> Vec<Row> {
                     .into_iter()
                     .enumerate()
                 {
+                    let mut warm_starts: Vec<Vec<f64>> = warm[li].iter().cloned().collect();
+                    if law == SpeedLawKind::Eq36 {
+                        // the paper-setting optimum is admissible for the free law: start there too
+                        if let Some((sol, _)) = &main {
+                            let sol: &attitude::slew::SlewSolution = sol;
+                            let nb = sol.decision.len() - sol.speed_params.len();
+                            let q = SpeedLawKind::Eq20.quadratic(&sol.speed_params);
+                            let mut w = sol.decision[..nb].to_vec();
+                            w.extend([q.c0, q.c1, q.c2]);
+                            warm_starts.push(w);
+                        }
+                    }
                     let s = SlewSettings {
                         order: o,
                         points: n,
                         speed_law: law,
                         feasibility: Feasibility::Points,
-                        warm_starts: warm[li].iter().cloned().collect(),
+                        warm_starts,
                         ..SlewSettings::default()
                     };
                     let t = Instant::now();

@@ -136,6 +136,11 @@ pub struct SlewSettings {
     pub dense_factor: usize,
     /// SQP settings.
     pub sqp: SqpSettings,
+    /// SQP iterations every start gets before the most promising are continued
+    /// (0: every start runs to convergence).
+    pub explore_iterations: usize,
+    /// Number of explored starts continued to convergence.
+    pub polish: usize,
     /// Also start rest-to-rest maneuvers from the paper's guess (an eigenaxis KKT point).
     pub paper_guess: bool,
     /// Extra starting points (full decision vectors, e.g. a solution at fewer points),
@@ -155,6 +160,8 @@ impl Default for SlewSettings {
             pins: vec![],
             dense_factor: 10,
             sqp: SqpSettings::default().max_iter(300).tol(1e-9),
+            explore_iterations: 10,
+            polish: 4,
             paper_guess: false,
             warm_starts: vec![],
         }
@@ -258,6 +265,7 @@ fn torque_stats(
 }
 
 struct Run {
+    violation: f64,
     status: SqpStatus,
     x: Vec<f64>,
     f: f64,
@@ -272,6 +280,16 @@ fn run_sqp(m: &Maneuver, layout: &Layout, taus: &[f64], x0: &[f64], settings: &S
         x: r.x,
         f: r.f,
         iterations: r.iterations,
+        violation: r.kkt.feasibility,
+    }
+}
+
+/// Ranking of explored starts: feasible ones by `t_f`, then infeasible ones by violation.
+fn rank(r: &Run) -> f64 {
+    if r.violation <= 1e-6 {
+        r.f
+    } else {
+        1e6 + r.violation
     }
 }
 
@@ -323,11 +341,33 @@ pub fn solve(m: &Maneuver, s: &SlewSettings) -> Result<SlewSolution, AttitudeErr
         s.seed,
         s.paper_guess,
     )?);
-    let mut best: Option<(usize, Run)> = None;
+    // stage 1: every start for a few SQP iterations; stage 2: the most promising ones to
+    // convergence (all of them when `explore_iterations == 0`)
     let mut iterations = 0;
+    let explore = SqpSettings {
+        max_iter: if s.explore_iterations == 0 {
+            s.sqp.max_iter
+        } else {
+            s.explore_iterations
+        },
+        ..s.sqp.clone()
+    };
+    let mut cands: Vec<(usize, Run)> = Vec::new();
     for (i, x0) in start_points.iter().enumerate() {
-        let run = run_sqp(m, &layout, &taus, x0, &s.sqp);
+        let run = run_sqp(m, &layout, &taus, x0, &explore);
         iterations += run.iterations;
+        cands.push((i, run));
+    }
+    cands.sort_by(|a, b| rank(&a.1).total_cmp(&rank(&b.1)));
+    let mut best: Option<(usize, Run)> = None;
+    for (i, run) in cands.into_iter().take(s.polish.max(1)) {
+        let run = if run.status.is_converged() {
+            run
+        } else {
+            let r = run_sqp(m, &layout, &taus, &run.x, &s.sqp);
+            iterations += r.iterations;
+            r
+        };
         if best.as_ref().is_none_or(|(_, b)| better(&run, b)) {
             best = Some((i, run));
         }
