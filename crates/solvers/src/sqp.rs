@@ -102,6 +102,8 @@ pub struct SqpResult {
     pub evaluations: usize,
     /// Jacobian evaluations.
     pub jacobians: usize,
+    /// The final quasi-Newton Hessian, row-major `n x n` (to warm-start a related solve).
+    pub hessian: Vec<f64>,
 }
 
 /// SQP settings (builder-style setters, like Clarabel's settings builder).
@@ -266,6 +268,18 @@ impl<Q: QpSolver> Sqp<Q> {
         &mut self,
         prob: &mut P,
         x0: &[f64],
+        observer: Option<&mut dyn Observer>,
+    ) -> SqpResult {
+        self.solve_from(prob, x0, None, observer)
+    }
+
+    /// Like [`Sqp::solve`], starting the quasi-Newton model from `hessian` (row-major
+    /// `n x n`, e.g. [`SqpResult::hessian`] of a related problem) instead of the identity.
+    pub fn solve_from<P: Nlp>(
+        &mut self,
+        prob: &mut P,
+        x0: &[f64],
+        hessian: Option<&[f64]>,
         mut observer: Option<&mut dyn Observer>,
     ) -> SqpResult {
         let dims = prob.dims();
@@ -282,6 +296,7 @@ impl<Q: QpSolver> Sqp<Q> {
             iterations: 0,
             evaluations: 0,
             jacobians: 0,
+            hessian: vec![],
         };
         if x0.len() != n || lb.len() != n || ub.len() != n {
             return fail(
@@ -306,7 +321,12 @@ impl<Q: QpSolver> Sqp<Q> {
             Err(e) => return fail(SqpStatus::EvaluationError(e.to_string()), x0.to_vec()),
         };
         evals += 1;
-        let mut b = DMatrix::<f64>::identity(n, n);
+        let mut b = match hessian {
+            Some(h) if h.len() == n * n && h.iter().all(|v| v.is_finite()) => {
+                clamp_spectrum(DMatrix::from_row_slice(n, n, h), 1e-8)
+            }
+            _ => DMatrix::<f64>::identity(n, n),
+        };
         let mut mu = 1.0f64;
         let mut y_in_full = vec![0.0; m_in];
         let mut y_eq = vec![0.0; m_eq];
@@ -646,6 +666,7 @@ impl<Q: QpSolver> Sqp<Q> {
                     iterations,
                     evaluations: evals,
                     jacobians: jacs,
+                    hessian: b.transpose().as_slice().to_vec(),
                 };
             }
         }
@@ -659,6 +680,7 @@ impl<Q: QpSolver> Sqp<Q> {
             iterations,
             evaluations: evals,
             jacobians: jacs,
+            hessian: b.transpose().as_slice().to_vec(),
         }
     }
 }

@@ -33,7 +33,7 @@ use crate::{AttitudeError, Quat, QuatBezier, RigidBody, TorqueBounds};
 use flatness_core::trajectory::{linspace, sample};
 use flatness_core::{SpeedLaw, SpeedLawKind, Trajectory};
 use serde::{Deserialize, Serialize};
-use solvers::{Sqp, SqpSettings, SqpStatus};
+use solvers::{ClarabelQp, Sqp, SqpSettings, SqpStatus};
 
 /// A maneuver: body, torque bounds and boundary attitudes and rates.
 #[derive(Debug, Clone, PartialEq)]
@@ -115,6 +115,16 @@ pub enum Feasibility {
     Continuous,
 }
 
+/// QP engine of the SQP subproblems.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum QpBackend {
+    /// Dense dual active set (Goldfarb-Idnani); the default, chosen by measurement.
+    GoldfarbIdnani,
+    /// Clarabel's interior point.
+    Clarabel,
+}
+
 /// Planner settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SlewSettings {
@@ -136,6 +146,8 @@ pub struct SlewSettings {
     pub dense_factor: usize,
     /// SQP settings.
     pub sqp: SqpSettings,
+    /// QP engine.
+    pub qp: QpBackend,
     /// SQP iterations every start gets before the most promising are continued
     /// (0: every start runs to convergence).
     pub explore_iterations: usize,
@@ -160,6 +172,7 @@ impl Default for SlewSettings {
             pins: vec![],
             dense_factor: 10,
             sqp: SqpSettings::default().max_iter(300).tol(1e-9),
+            qp: QpBackend::GoldfarbIdnani,
             explore_iterations: 10,
             polish: 4,
             paper_guess: false,
@@ -266,21 +279,48 @@ fn torque_stats(
 
 struct Run {
     violation: f64,
+    hessian: Vec<f64>,
     status: SqpStatus,
     x: Vec<f64>,
     f: f64,
     iterations: usize,
 }
 
-fn run_sqp(m: &Maneuver, layout: &Layout, taus: &[f64], x0: &[f64], settings: &SqpSettings) -> Run {
+fn run_sqp(
+    m: &Maneuver,
+    layout: &Layout,
+    taus: &[f64],
+    x0: &[f64],
+    settings: &SqpSettings,
+    qp: QpBackend,
+) -> Run {
+    run_sqp_from(m, layout, taus, x0, None, settings, qp)
+}
+
+fn run_sqp_from(
+    m: &Maneuver,
+    layout: &Layout,
+    taus: &[f64],
+    x0: &[f64],
+    hessian: Option<&[f64]>,
+    settings: &SqpSettings,
+    qp: QpBackend,
+) -> Run {
     let mut nlp = SlewNlp::new(m, layout, taus.to_vec());
-    let r = Sqp::new(settings.clone()).solve(&mut nlp, x0, None);
+    let r = match qp {
+        QpBackend::GoldfarbIdnani => {
+            Sqp::new(settings.clone()).solve_from(&mut nlp, x0, hessian, None)
+        }
+        QpBackend::Clarabel => Sqp::with_qp(settings.clone(), ClarabelQp::default())
+            .solve_from(&mut nlp, x0, hessian, None),
+    };
     Run {
         status: r.status,
         x: r.x,
         f: r.f,
         iterations: r.iterations,
         violation: r.kkt.feasibility,
+        hessian: r.hessian,
     }
 }
 
@@ -354,7 +394,7 @@ pub fn solve(m: &Maneuver, s: &SlewSettings) -> Result<SlewSolution, AttitudeErr
     };
     let mut cands: Vec<(usize, Run)> = Vec::new();
     for (i, x0) in start_points.iter().enumerate() {
-        let run = run_sqp(m, &layout, &taus, x0, &explore);
+        let run = run_sqp(m, &layout, &taus, x0, &explore, s.qp);
         iterations += run.iterations;
         cands.push((i, run));
     }
@@ -364,7 +404,7 @@ pub fn solve(m: &Maneuver, s: &SlewSettings) -> Result<SlewSolution, AttitudeErr
         let run = if run.status.is_converged() {
             run
         } else {
-            let r = run_sqp(m, &layout, &taus, &run.x, &s.sqp);
+            let r = run_sqp(m, &layout, &taus, &run.x, &s.sqp, s.qp);
             iterations += r.iterations;
             r
         };
@@ -397,7 +437,16 @@ pub fn solve(m: &Maneuver, s: &SlewSettings) -> Result<SlewSolution, AttitudeErr
             }
             taus.sort_by(|a, b| a.total_cmp(b));
             refinements += 1;
-            let next = run_sqp(m, &layout, &taus, &run.x.clone(), &s.sqp);
+            // warm start: the previous solution and its quasi-Newton Hessian
+            let next = run_sqp_from(
+                m,
+                &layout,
+                &taus,
+                &run.x.clone(),
+                Some(&run.hessian),
+                &s.sqp,
+                s.qp,
+            );
             iterations += next.iterations;
             run = next;
         }
