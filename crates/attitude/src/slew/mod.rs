@@ -264,7 +264,7 @@ fn torque_stats(
     let mut viol = Vec::with_capacity(taus.len());
     for &tau in taus {
         let t = torque_with_basis(m, law, p, curve, tau, &cumulative(order, tau));
-        let mut v = 0.0f64;
+        let mut v = f64::NEG_INFINITY;
         for i in 0..3 {
             mx[i] = mx[i].max(t[i].abs());
             v = v
@@ -422,14 +422,17 @@ pub fn solve(m: &Maneuver, s: &SlewSettings) -> Result<SlewSolution, AttitudeErr
             let p = layout.law_params(&full).to_vec();
             let curve = curve_of(m, &layout, &full)?;
             let (_, _, viol) = torque_stats(m, layout.law, &p, &curve, s.order, &dense);
-            // continuous maxima of the violation near every local maximum of the dense grid
+            // continuous maxima of the violation near every local maximum of the dense grid;
+            // once any violates, all near-active ones join (the active set moves together)
+            let maxima = continuous_maxima(&viol, &dense, |tau| torque_stats(m, layout.law, &p, &curve, s.order, &[tau]).2[0]);
+            let worst = maxima.iter().map(|c| c.1).fold(0.0f64, f64::max);
             let mut added = false;
-            for (t, v) in continuous_maxima(&viol, &dense, |tau| {
-                torque_stats(m, layout.law, &p, &curve, s.order, &[tau]).1
-            }) {
-                if v > 1e-7 && !taus.iter().any(|&x| (x - t).abs() < 1e-12) {
-                    taus.push(t);
-                    added = true;
+            if worst > 1e-7 {
+                for (t, v) in maxima {
+                    if v > -1e-3 && !taus.iter().any(|&x| (x - t).abs() < 1e-9) {
+                        taus.push(t);
+                        added = true;
+                    }
                 }
             }
             if !added {
@@ -459,7 +462,7 @@ pub fn solve(m: &Maneuver, s: &SlewSettings) -> Result<SlewSolution, AttitudeErr
     // the largest violation of the continuous torque: dense grid refined at its local maxima
     let stat = |tau: f64| torque_stats(m, layout.law, &p, &curve, s.order, &[tau]);
     let mut worst = viol.iter().copied().fold(0.0, f64::max);
-    for (t, v) in continuous_maxima(&viol, &dense, |tau| stat(tau).1) {
+    for (t, v) in continuous_maxima(&viol, &dense, |tau| stat(tau).2[0]) {
         worst = worst.max(v);
         let (mx, _, _) = stat(t);
         for i in 0..3 {
