@@ -39,6 +39,7 @@ pub mod error;
 pub mod goldfarb_idnani;
 pub mod nlp;
 pub mod qp;
+pub mod scaled;
 pub mod sqp;
 
 pub use clarabel_qp::ClarabelQp;
@@ -46,4 +47,5 @@ pub use error::SolverError;
 pub use goldfarb_idnani::GoldfarbIdnani;
 pub use nlp::{Nlp, NlpDims};
 pub use qp::{DenseQp, QpSolution, QpSolver};
+pub use scaled::Scaled;
 pub use sqp::{Iteration, KktResiduals, Observer, Sqp, SqpResult, SqpSettings, SqpStatus};

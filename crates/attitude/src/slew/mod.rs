@@ -33,7 +33,7 @@ use crate::{AttitudeError, Quat, QuatBezier, RigidBody, TorqueBounds};
 use flatness_core::trajectory::{linspace, sample};
 use flatness_core::{SpeedLaw, SpeedLawKind, Trajectory};
 use serde::{Deserialize, Serialize};
-use solvers::{ClarabelQp, Sqp, SqpSettings, SqpStatus};
+use solvers::{ClarabelQp, Scaled, Sqp, SqpSettings, SqpStatus};
 
 /// A maneuver: body, torque bounds and boundary attitudes and rates.
 #[derive(Debug, Clone, PartialEq)]
@@ -307,22 +307,61 @@ fn run_sqp_from(
     qp: QpBackend,
 ) -> Run {
     let mut nlp = SlewNlp::new(m, layout, taus.to_vec());
-    let r = match qp {
-        QpBackend::GoldfarbIdnani => {
-            Sqp::new(settings.clone()).solve_from(&mut nlp, x0, hessian, None)
-        }
-        QpBackend::Clarabel => Sqp::with_qp(settings.clone(), ClarabelQp::default())
-            .solve_from(&mut nlp, x0, hessian, None),
+    let scale = variable_scale(m, layout);
+    let mut scaled = Scaled {
+        inner: &mut nlp,
+        scale,
     };
+    let z0 = scaled.rescale(x0);
+    let r =
+        match qp {
+            QpBackend::GoldfarbIdnani => {
+                Sqp::new(settings.clone()).solve_from(&mut scaled, &z0, hessian, None)
+            }
+            QpBackend::Clarabel => Sqp::with_qp(settings.clone(), ClarabelQp::default())
+                .solve_from(&mut scaled, &z0, hessian, None),
+        };
     Run {
         status: r.status,
-        x: r.x,
+        x: scaled.unscale(&r.x),
         f: r.f,
         iterations: r.iterations,
         violation: r.kkt.feasibility,
         hessian: r.hessian,
     }
 }
+
+/// Typical magnitudes of the free variables: angular accelerations `T_max / I`, higher
+/// derivatives that over a rise time of a tenth of the eigenaxis half-slew, speed-law
+/// parameters the paper's guess `1 / (2 phi)`.
+fn variable_scale(m: &Maneuver, layout: &Layout) -> Vec<f64> {
+    let per_end = layout.orders_per_end();
+    let nb = 6 * per_end;
+    let inertia = m.body.inertia();
+    let phi = m.angle().max(1e-2);
+    let acc: Vec<f64> = (0..3)
+        .map(|i| m.bounds.max[i].min(-m.bounds.min[i]) / inertia[i][i])
+        .collect();
+    let amin = acc.iter().copied().fold(f64::INFINITY, f64::min);
+    let t_rise = JERK_RISE * (phi / amin).sqrt();
+    layout
+        .free
+        .iter()
+        .map(|&i| {
+            if i < nb {
+                let d = (i % (3 * per_end)) / 3 + 1;
+                acc[i % 3] / t_rise.powi(d as i32 - 1)
+            } else {
+                LAW_SCALE / (2.0 * phi)
+            }
+        })
+        .collect()
+}
+
+/// Rise time of the boundary jerk, as a fraction of the eigenaxis half-slew time.
+const JERK_RISE: f64 = 0.1;
+/// Scale of the speed-law parameters relative to the paper's guess.
+const LAW_SCALE: f64 = 1.0;
 
 /// Ranking of explored starts: feasible ones by `t_f`, then infeasible ones by violation.
 fn rank(r: &Run) -> f64 {
@@ -424,7 +463,9 @@ pub fn solve(m: &Maneuver, s: &SlewSettings) -> Result<SlewSolution, AttitudeErr
             let (_, _, viol) = torque_stats(m, layout.law, &p, &curve, s.order, &dense);
             // continuous maxima of the violation near every local maximum of the dense grid;
             // once any violates, all near-active ones join (the active set moves together)
-            let maxima = continuous_maxima(&viol, &dense, |tau| torque_stats(m, layout.law, &p, &curve, s.order, &[tau]).2[0]);
+            let maxima = continuous_maxima(&viol, &dense, |tau| {
+                torque_stats(m, layout.law, &p, &curve, s.order, &[tau]).2[0]
+            });
             let worst = maxima.iter().map(|c| c.1).fold(0.0f64, f64::max);
             let mut added = false;
             if worst > 1e-7 {
