@@ -9,10 +9,13 @@
 //!
 //! **Starts.** The paper's initial guess (`a = 1/(2 phi)`, all else zero) is an eigenaxis
 //! slew and, for rest-to-rest maneuvers, a KKT point by symmetry: an exact-derivative
-//! solver stays on it. The planner therefore runs deterministic starts -- the paper's
-//! guess, the same guess with the speed scaled to the torque bound, and seeded
-//! symmetry-breaking boundary accelerations -- and returns the best converged one,
-//! reporting how many it ran and which won.
+//! solver stays on it. The planner therefore runs deterministic starts (see [`starts()`]):
+//! seeded symmetry-breaking boundary accelerations with the speed scaled to the torque bound,
+//! plus the paper's guess when the boundary rates are not zero. Every start gets
+//! [`SlewSettings::explore_iterations`] SQP iterations; the [`SlewSettings::polish`] most
+//! promising continue to convergence, and the best converged one is returned with the number
+//! of starts and the winner. The SQP works on scaled variables (accelerations by `T/I`,
+//! jerks by a rise time, the speed law by `1/(2 phi)`).
 //!
 //! **Feasibility.** [`Feasibility::Points`] is the paper's setting: the bound holds at the
 //! evaluation points only, and the continuous torque overshoots between them.
