@@ -242,39 +242,32 @@ pub fn rows(quick: bool, mut progress: impl FnMut(&Row)) -> Vec<Row> {
                         }
                     }
                 }
-                let row = match main {
-                    Some((sol, el)) => Row {
-                        table: case.table,
-                        method: "idvd".into(),
-                        order: Some(o),
-                        points: Some(n),
-                        paper_tf,
-                        paper_time_s: Some(paper_time),
-                        tf: sol.tf,
-                        rel_diff: (sol.tf - paper_tf) / paper_tf,
-                        solve_time_s: el,
-                        status: format!("{:?}", sol.status),
-                        starts: sol.starts,
-                        best_start: sol.best_start,
-                        dense_overshoot: sol.dense_violation,
-                        tf_free: Some(tfs[1]),
-                    },
-                    None => Row {
-                        table: case.table,
-                        method: "idvd".into(),
-                        order: Some(o),
-                        points: Some(n),
-                        paper_tf,
-                        paper_time_s: Some(paper_time),
-                        tf: f64::NAN,
-                        rel_diff: f64::NAN,
-                        solve_time_s: 0.0,
-                        status: "Error".into(),
-                        starts: 0,
-                        best_start: 0,
-                        dense_overshoot: f64::NAN,
-                        tf_free: Some(tfs[1]),
-                    },
+                let (tf, el, status, starts, best_start, dense_overshoot) = match &main {
+                    Some((sol, el)) => (
+                        sol.tf,
+                        *el,
+                        format!("{:?}", sol.status),
+                        sol.starts,
+                        sol.best_start,
+                        sol.dense_violation,
+                    ),
+                    None => (f64::NAN, 0.0, "Error".to_string(), 0, 0, f64::NAN),
+                };
+                let row = Row {
+                    table: case.table,
+                    method: "idvd".into(),
+                    order: Some(o),
+                    points: Some(n),
+                    paper_tf,
+                    paper_time_s: Some(paper_time),
+                    tf,
+                    rel_diff: (tf - paper_tf) / paper_tf,
+                    solve_time_s: el,
+                    status,
+                    starts,
+                    best_start,
+                    dense_overshoot,
+                    tf_free: Some(tfs[1]),
                 };
                 progress(&row);
                 out.push(row);

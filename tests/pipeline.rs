@@ -1,10 +1,11 @@
 //! End-to-end checks of the generic pipeline through the facade crate.
 use idvd::attitude::boundary::{match_boundary, BoundaryCondition};
 use idvd::attitude::{Quat, RigidBody};
-use idvd::core::integrate::{integrate, Tolerances};
 use idvd::core::speed_law::Eq20;
 use idvd::core::trajectory::{linspace, sample};
 use idvd::core::{SpeedLaw, Trajectory};
+
+mod common;
 
 fn track_to_track() -> (Trajectory, RigidBody, Quat<f64>, [f64; 3], [f64; 5]) {
     let p = [0.2, 0.05, 0.1, 0.15, 0.02];
@@ -38,27 +39,7 @@ fn sampled_controls_drive_the_body_to_the_target() {
     // piecewise-linear interpolation of the sampled torque.
     let (tr, body, qf, wf, p) = track_to_track();
     assert!((tr.final_time() - Eq20.final_time(&p)).abs() < 1e-12);
-    let torque = |t: f64| {
-        let i = tr.t.partition_point(|&x| x <= t).clamp(1, tr.t.len() - 1);
-        let (t0, t1) = (tr.t[i - 1], tr.t[i]);
-        let s = ((t - t0) / (t1 - t0)).clamp(0.0, 1.0);
-        [0, 1, 2].map(|k| tr.controls[i - 1][k] * (1.0 - s) + tr.controls[i][k] * s)
-    };
-    let mut x = tr.states[0][..7].to_vec();
-    for w in tr.t.windows(2) {
-        x = integrate(
-            |t, x, dx| body.state_derivative(x, torque(t), dx),
-            w[0],
-            &x,
-            w[1],
-            Tolerances {
-                rtol: 1e-10,
-                atol: 1e-10,
-                max_steps: 10_000,
-            },
-        )
-        .unwrap();
-    }
+    let x = common::integrate_samples(&body, &tr);
     let q = Quat::new(x[0], x[1], x[2], x[3]);
     let err_deg = 2.0 * (q.dot(&qf).abs().min(1.0)).acos().to_degrees();
     assert!(err_deg < 0.01, "attitude error {err_deg} deg");

@@ -2,35 +2,15 @@
 //! dynamics by forward integration.
 use idvd::attitude::slew::{solve, Feasibility, Maneuver, Pin, SlewSettings};
 use idvd::attitude::{body_rates, Quat};
-use idvd::core::integrate::{integrate, Tolerances};
 use idvd::core::time_map::virtual_to_time;
 use idvd::core::{SpeedLaw, SpeedLawKind, Trajectory};
 use idvd::reproduce::PAPER;
 
-/// Integrate Euler's equations and the kinematics under the trajectory's torque samples
-/// (linear interpolation) and return the attitude error (deg) and rate error at t_f.
+mod common;
+
+/// Attitude error (deg) and rate error at `t_f` of the forward-integrated samples.
 fn forward_errors(m: &Maneuver, tr: &Trajectory) -> (f64, f64) {
-    let torque = |t: f64| {
-        let i = tr.t.partition_point(|&x| x <= t).clamp(1, tr.t.len() - 1);
-        let (t0, t1) = (tr.t[i - 1], tr.t[i]);
-        let s = ((t - t0) / (t1 - t0)).clamp(0.0, 1.0);
-        [0, 1, 2].map(|k| tr.controls[i - 1][k] * (1.0 - s) + tr.controls[i][k] * s)
-    };
-    let mut x = tr.states[0][..7].to_vec();
-    for w in tr.t.windows(2) {
-        x = integrate(
-            |t, x, dx| m.body.state_derivative(x, torque(t), dx),
-            w[0],
-            &x,
-            w[1],
-            Tolerances {
-                rtol: 1e-11,
-                atol: 1e-11,
-                max_steps: 100_000,
-            },
-        )
-        .unwrap();
-    }
+    let x = common::integrate_samples(&m.body, tr);
     let q = Quat::new(x[0], x[1], x[2], x[3]);
     let err_deg = 2.0 * q.dot(&m.qf).abs().min(1.0).acos().to_degrees();
     let werr = (0..3)

@@ -158,6 +158,13 @@ pub fn match_boundary<T: Scalar, const D: usize>(
     PolynomialCurve::new(coeffs)
 }
 
+/// State columns of the translational models.
+const POSITION_VELOCITY: [&str; 6] = ["x", "y", "z", "vx", "vy", "vz"];
+
+fn names(n: &[&str]) -> Vec<String> {
+    n.iter().map(|s| s.to_string()).collect()
+}
+
 /// A point mass in an inertial frame: `F = m r_tt`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PointMass {
@@ -182,10 +189,10 @@ impl<T: Scalar> InverseDynamics<T> for PointMass {
         2
     }
     fn state_names(&self) -> Vec<String> {
-        ["x", "y", "z", "vx", "vy", "vz"].map(String::from).to_vec()
+        names(&POSITION_VELOCITY)
     }
     fn control_names(&self) -> Vec<String> {
-        ["Fx", "Fy", "Fz"].map(String::from).to_vec()
+        names(&["Fx", "Fy", "Fz"])
     }
     fn inverse_dynamics(&self, y: &Jet<Vector3<T>>) -> (Self::State, Vector3<T>) {
         ((y.d[0], y.d[1]), y.d[2] * T::cst(self.mass))
@@ -200,10 +207,10 @@ impl<T: Scalar> InverseDynamics<T> for ClohessyWiltshire {
         2
     }
     fn state_names(&self) -> Vec<String> {
-        ["x", "y", "z", "vx", "vy", "vz"].map(String::from).to_vec()
+        names(&POSITION_VELOCITY)
     }
     fn control_names(&self) -> Vec<String> {
-        ["ux", "uy", "uz"].map(String::from).to_vec()
+        names(&["ux", "uy", "uz"])
     }
     fn inverse_dynamics(&self, y: &Jet<Vector3<T>>) -> (Self::State, Vector3<T>) {
         let n = T::cst(self.mean_motion);
