@@ -361,6 +361,9 @@ fn variable_scale(m: &Maneuver, layout: &Layout) -> Vec<f64> {
         .collect()
 }
 
+/// Evaluation points of the exploration stage.
+const EXPLORE_POINTS: usize = 25;
+
 /// Rise time of the boundary jerk, as a fraction of the eigenaxis half-slew time.
 const JERK_RISE: f64 = 0.1;
 /// Scale of the speed-law parameters relative to the paper's guess.
@@ -435,15 +438,17 @@ pub fn solve(m: &Maneuver, s: &SlewSettings) -> Result<SlewSolution, AttitudeErr
         ..s.sqp.clone()
     };
     let mut cands: Vec<(usize, Run)> = Vec::new();
+    // exploration on a coarse grid (the ranking barely depends on N), polishing on `taus`
+    let coarse = if s.explore_iterations > 0 { linspace(s.points.min(EXPLORE_POINTS)) } else { taus.clone() };
     for (i, x0) in start_points.iter().enumerate() {
-        let run = run_sqp(m, &layout, &taus, x0, &explore, s.qp);
+        let run = run_sqp(m, &layout, &coarse, x0, &explore, s.qp);
         iterations += run.iterations;
         cands.push((i, run));
     }
     cands.sort_by(|a, b| rank(&a.1).total_cmp(&rank(&b.1)));
     let mut best: Option<(usize, Run)> = None;
     for (i, run) in cands.into_iter().take(s.polish.max(1)) {
-        let run = if run.status.is_converged() {
+        let run = if run.status.is_converged() && coarse.len() == taus.len() {
             run
         } else {
             let r = run_sqp(m, &layout, &taus, &run.x, &s.sqp, s.qp);
