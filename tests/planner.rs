@@ -182,3 +182,80 @@ fn every_paper_row_within_half_a_percent() {
         assert!(r.rel_diff.abs() < 2e-5);
     }
 }
+
+/// Maneuvers about arbitrary axes and angles (up to 180 deg, q_f sign flipped), full
+/// inertia matrices and nonzero rates: the planner converges and the trajectory reaches the
+/// target under forward integration.
+#[test]
+fn arbitrary_axes_angles_inertias_and_rates() {
+    use idvd::attitude::{exp_log::exp, RigidBody, TorqueBounds};
+    let mut seed = 7u64;
+    let mut rnd = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    };
+    for case in 0..6 {
+        let axis = [rnd(), rnd(), rnd()];
+        let n = (axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2]).sqrt();
+        let angle = if case == 0 {
+            std::f64::consts::PI
+        } else {
+            0.3 + 2.8 * (0.5 + 0.5 * rnd())
+        };
+        let q0 = exp([rnd(), rnd(), rnd()]);
+        let mut qf = q0 * exp(axis.map(|a| a / n * angle));
+        if case % 2 == 1 {
+            qf = -qf; // the same attitude: the planner must take the short way
+        }
+        let d = [
+            1.0 + 2.0 * (0.5 + 0.5 * rnd()),
+            1.0 + 2.0 * (0.5 + 0.5 * rnd()),
+            1.0 + 2.0 * (0.5 + 0.5 * rnd()),
+        ];
+        let off = 0.1 * rnd();
+        let body =
+            RigidBody::new([[d[0], off, 0.0], [off, d[1], 0.05], [0.0, 0.05, d[2]]]).unwrap();
+        let rates = if case >= 3 { 0.1 } else { 0.0 };
+        let w0 = [rates * rnd(), rates * rnd(), rates * rnd()];
+        let wf = [rates * rnd(), rates * rnd(), rates * rnd()];
+        let m = Maneuver::new(
+            body,
+            TorqueBounds::symmetric([1.0, 0.8, 1.2]).unwrap(),
+            q0.to_array(),
+            qf.to_array(),
+            w0,
+            wf,
+        )
+        .unwrap();
+        let s = SlewSettings {
+            starts: 4,
+            ..settings(5, 25, Feasibility::Continuous)
+        };
+        let sol = solve(&m, &s).unwrap();
+        assert!(sol.status.is_converged(), "case {case}: {:?}", sol.status);
+        assert!(
+            sol.dense_violation <= 1e-6,
+            "case {case}: {}",
+            sol.dense_violation
+        );
+        let tr = sol.trajectory(Some(1501)).unwrap();
+        let (qerr, werr) = forward_errors(&m, &tr);
+        assert!(
+            qerr < 0.05 && werr < 1e-3,
+            "case {case}: attitude error {qerr} deg, rate error {werr}"
+        );
+        // not slower than the eigenaxis slew for rest-to-rest cases (it is a feasible point)
+        if rates == 0.0 {
+            let eig = idvd::attitude::EigenaxisSlew::rest_to_rest(&m.body, &m.bounds, m.q0, m.qf)
+                .unwrap();
+            assert!(
+                sol.tf < eig.tf * 1.1,
+                "case {case}: {} vs eigenaxis {}",
+                sol.tf,
+                eig.tf
+            );
+        }
+    }
+}

@@ -439,7 +439,11 @@ pub fn solve(m: &Maneuver, s: &SlewSettings) -> Result<SlewSolution, AttitudeErr
     };
     let mut cands: Vec<(usize, Run)> = Vec::new();
     // exploration on a coarse grid (the ranking barely depends on N), polishing on `taus`
-    let coarse = if s.explore_iterations > 0 { linspace(s.points.min(EXPLORE_POINTS)) } else { taus.clone() };
+    let coarse = if s.explore_iterations > 0 {
+        linspace(s.points.min(EXPLORE_POINTS))
+    } else {
+        taus.clone()
+    };
     for (i, x0) in start_points.iter().enumerate() {
         let run = run_sqp(m, &layout, &coarse, x0, &explore, s.qp);
         iterations += run.iterations;
