@@ -35,6 +35,7 @@
 //! ```
 
 pub mod clarabel_qp;
+pub mod collocation;
 pub mod error;
 pub mod goldfarb_idnani;
 pub mod nlp;
