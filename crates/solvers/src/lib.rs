@@ -49,4 +49,6 @@ pub use goldfarb_idnani::GoldfarbIdnani;
 pub use nlp::{Nlp, NlpDims};
 pub use qp::{DenseQp, QpSolution, QpSolver};
 pub use scaled::Scaled;
-pub use sqp::{Iteration, KktResiduals, Observer, Sqp, SqpResult, SqpSettings, SqpStatus};
+pub use sqp::{
+    HessianApproximation, Iteration, KktResiduals, Observer, Sqp, SqpResult, SqpSettings, SqpStatus,
+};

@@ -36,6 +36,31 @@ pub trait Nlp {
         j_eq: &mut DMatrix<f64>,
         j_in: &mut DMatrix<f64>,
     ) -> Result<(), SolverError>;
+    /// Structural nonzeros `(row, col)` of the full constraint Jacobian (rows `0..m_eq` the
+    /// equalities, then the inequalities), for sparse solvers; `None` (the default): dense.
+    fn jacobian_structure(&self) -> Option<Vec<(usize, usize)>> {
+        None
+    }
+    /// Values of the structural nonzeros at `x`, in the order of
+    /// [`Nlp::jacobian_structure`].
+    fn jacobian_values(&mut self, _x: &[f64], _values: &mut [f64]) -> Result<(), SolverError> {
+        Err(SolverError::Invalid(
+            "this problem has no sparse Jacobian".into(),
+        ))
+    }
+    /// The Lagrangian Hessian `sigma grad^2 f - sum y_eq grad^2 c_eq - sum y_in grad^2 c_in`
+    /// (`y_in` over all inequality rows) into `h`; `Ok(false)` (the default) when the problem
+    /// does not provide it.
+    fn lagrangian_hessian(
+        &mut self,
+        _x: &[f64],
+        _sigma: f64,
+        _y_eq: &[f64],
+        _y_in: &[f64],
+        _h: &mut DMatrix<f64>,
+    ) -> Result<bool, SolverError> {
+        Ok(false)
+    }
     /// Inequality rows to linearise at `x` (all by default). Rows that are violated or
     /// carry a multiplier are always added by the solver.
     fn working_set(&self, _x: &[f64], c_in: &[f64]) -> Vec<usize> {

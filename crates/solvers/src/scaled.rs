@@ -56,6 +56,25 @@ impl<P: Nlp> Nlp for Scaled<'_, P> {
         }
         Ok(())
     }
+    fn lagrangian_hessian(
+        &mut self,
+        z: &[f64],
+        sigma: f64,
+        y_eq: &[f64],
+        y_in: &[f64],
+        h: &mut DMatrix<f64>,
+    ) -> Result<bool, SolverError> {
+        let x = self.unscale(z);
+        if !self.inner.lagrangian_hessian(&x, sigma, y_eq, y_in, h)? {
+            return Ok(false);
+        }
+        for i in 0..self.scale.len() {
+            for j in 0..self.scale.len() {
+                h[(i, j)] *= self.scale[i] * self.scale[j];
+            }
+        }
+        Ok(true)
+    }
     fn working_set(&self, z: &[f64], c_in: &[f64]) -> Vec<usize> {
         self.inner.working_set(&self.unscale(z), c_in)
     }

@@ -106,6 +106,15 @@ pub struct SqpResult {
     pub hessian: Vec<f64>,
 }
 
+/// Where the QP Hessian comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum HessianApproximation {
+    /// Powell-damped BFGS on the Lagrangian gradient (the default).
+    Bfgs,
+    /// [`Nlp::lagrangian_hessian`] when the problem provides it (BFGS otherwise).
+    Exact,
+}
+
 /// SQP settings (builder-style setters, like Clarabel's settings builder).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SqpSettings {
@@ -121,6 +130,8 @@ pub struct SqpSettings {
     pub max_backtracks: usize,
     /// Penalty of the elastic variable.
     pub elastic_penalty: f64,
+    /// QP Hessian.
+    pub hessian: HessianApproximation,
 }
 
 impl Default for SqpSettings {
@@ -132,6 +143,7 @@ impl Default for SqpSettings {
             armijo: 1e-4,
             max_backtracks: 30,
             elastic_penalty: 1e4,
+            hessian: HessianApproximation::Bfgs,
         }
     }
 }
@@ -145,6 +157,11 @@ impl SqpSettings {
     /// Set the optimality tolerance.
     pub fn tol(mut self, v: f64) -> Self {
         self.tol = v;
+        self
+    }
+    /// Set the QP Hessian source.
+    pub fn hessian(mut self, v: HessianApproximation) -> Self {
+        self.hessian = v;
         self
     }
     /// Set the feasibility tolerance.
@@ -200,6 +217,22 @@ fn evaluate<P: Nlp>(
         c_eq,
         c_in,
     })
+}
+
+/// `H` made positive definite: eigenvalues replaced by `max(|lambda|, rel * max |lambda|)`.
+fn positive_definite(h: DMatrix<f64>, rel: f64) -> DMatrix<f64> {
+    let n = h.nrows();
+    let h = (&h + h.transpose()) * 0.5;
+    let mut e = h.symmetric_eigen();
+    let top = e.eigenvalues.amax();
+    if !top.is_finite() || top <= 0.0 {
+        return DMatrix::identity(n, n);
+    }
+    e.eigenvalues
+        .iter_mut()
+        .for_each(|v| *v = v.abs().max(rel * top));
+    let r = e.recompose();
+    (&r + r.transpose()) * 0.5
 }
 
 /// `B` with its eigenvalues raised to at least `rel` times the largest one.
@@ -336,6 +369,10 @@ impl<Q: QpSolver> Sqp<Q> {
         let mut status = SqpStatus::MaxIterations;
         let mut kkt = KktResiduals::default();
         let mut iterations = 0;
+        let sparse = prob
+            .jacobian_structure()
+            .filter(|st| st.iter().all(|&(r, c)| r < m_eq + m_in && c < n));
+        let mut jac_values = vec![0.0; sparse.as_ref().map_or(0, |s| s.len())];
         // rows violated at a rejected full step join the next working set
         let mut sticky = vec![0usize; m_in]; // iterations a row stays in the working set
         let mut bounds_rows: Vec<(usize, f64)> = Vec::new(); // (var, sign) for finite bounds
@@ -370,10 +407,22 @@ impl<Q: QpSolver> Sqp<Q> {
             let mw = work.len();
             let mut j_eq = DMatrix::zeros(m_eq, n);
             let mut j_w = DMatrix::zeros(mw, n);
-            if let Err(e) = prob
-                .gradient(x.as_slice(), g.as_mut_slice())
-                .and_then(|_| prob.jacobian(x.as_slice(), &work, &mut j_eq, &mut j_w))
-            {
+            let jac = match &sparse {
+                // a sparse Jacobian scattered into the dense blocks of the working set
+                Some(structure) => prob
+                    .jacobian_values(x.as_slice(), &mut jac_values)
+                    .map(|_| {
+                        for (&(r, c), &v) in structure.iter().zip(&jac_values) {
+                            if r < m_eq {
+                                j_eq[(r, c)] += v;
+                            } else if let Ok(k) = work.binary_search(&(r - m_eq)) {
+                                j_w[(k, c)] += v;
+                            }
+                        }
+                    }),
+                None => prob.jacobian(x.as_slice(), &work, &mut j_eq, &mut j_w),
+            };
+            if let Err(e) = prob.gradient(x.as_slice(), g.as_mut_slice()).and(jac) {
                 status = SqpStatus::EvaluationError(e.to_string());
                 break;
             }
@@ -391,7 +440,7 @@ impl<Q: QpSolver> Sqp<Q> {
             let grad_l = &g
                 - j_eq.transpose() * DVector::from_column_slice(&y_eq)
                 - j_w.transpose() * &y_w_prev;
-            if let Some((xp, glp)) = &prev {
+            if let (Some((xp, glp)), HessianApproximation::Bfgs) = (&prev, s.hessian) {
                 let sv = &x - xp;
                 let yv = &grad_l - glp;
                 let bs = &b * &sv;
@@ -412,6 +461,19 @@ impl<Q: QpSolver> Sqp<Q> {
                         // geometrically until rounding makes B indefinite: keep
                         // cond(B) <= 1e8 by clamping its eigenvalues
                         b = clamp_spectrum(b, 1e-8);
+                    }
+                }
+            }
+            // exact Lagrangian Hessian when asked for and provided, made positive definite
+            // by reflecting negative eigenvalues (|lambda|) and flooring small ones
+            if s.hessian == HessianApproximation::Exact {
+                let mut h = DMatrix::zeros(n, n);
+                match prob.lagrangian_hessian(x.as_slice(), 1.0, &y_eq, &y_in_full, &mut h) {
+                    Ok(true) if h.iter().all(|v| v.is_finite()) => b = positive_definite(h, 1e-8),
+                    Ok(_) => {}
+                    Err(e) => {
+                        status = SqpStatus::EvaluationError(e.to_string());
+                        break;
                     }
                 }
             }

@@ -312,3 +312,86 @@ proptest! {
         prop_assert!(slack.iter().all(|&v| v >= -1e-9));
     }
 }
+
+/// HS71 with its exact Lagrangian Hessian and a sparse (triplet) Jacobian.
+struct Hs71Exact(Fns);
+
+impl Nlp for Hs71Exact {
+    fn dims(&self) -> NlpDims {
+        self.0.dims()
+    }
+    fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        self.0.bounds()
+    }
+    fn eval(&mut self, x: &[f64], ce: &mut [f64], ci: &mut [f64]) -> Result<f64, SolverError> {
+        self.0.eval(x, ce, ci)
+    }
+    fn gradient(&mut self, x: &[f64], g: &mut [f64]) -> Result<(), SolverError> {
+        self.0.gradient(x, g)
+    }
+    fn jacobian(
+        &mut self,
+        _: &[f64],
+        _: &[usize],
+        _: &mut DMatrix<f64>,
+        _: &mut DMatrix<f64>,
+    ) -> Result<(), SolverError> {
+        panic!("the SQP must use the sparse Jacobian when it is offered")
+    }
+    fn jacobian_structure(&self) -> Option<Vec<(usize, usize)>> {
+        Some((0..2).flat_map(|r| (0..4).map(move |c| (r, c))).collect())
+    }
+    fn jacobian_values(&mut self, x: &[f64], v: &mut [f64]) -> Result<(), SolverError> {
+        for i in 0..4 {
+            v[i] = 2.0 * x[i];
+            v[4 + i] = (0..4).filter(|&k| k != i).map(|k| x[k]).product();
+        }
+        Ok(())
+    }
+    fn lagrangian_hessian(
+        &mut self,
+        x: &[f64],
+        sigma: f64,
+        y_eq: &[f64],
+        y_in: &[f64],
+        h: &mut DMatrix<f64>,
+    ) -> Result<bool, SolverError> {
+        let mut f = DMatrix::zeros(4, 4);
+        f[(0, 0)] = 2.0 * x[3];
+        for (i, j, v) in [
+            (0, 1, x[3]),
+            (0, 2, x[3]),
+            (0, 3, 2.0 * x[0] + x[1] + x[2]),
+            (1, 3, x[0]),
+            (2, 3, x[0]),
+        ] {
+            f[(i, j)] = v;
+            f[(j, i)] = v;
+        }
+        let mut c = DMatrix::zeros(4, 4);
+        for i in 0..4 {
+            for j in 0..4 {
+                if i != j {
+                    c[(i, j)] = (0..4).filter(|&k| k != i && k != j).map(|k| x[k]).product();
+                }
+            }
+        }
+        *h = f * sigma - DMatrix::identity(4, 4) * (2.0 * y_eq[0]) - c * y_in[0];
+        Ok(true)
+    }
+}
+
+#[test]
+fn exact_hessian_and_sparse_jacobian() {
+    use solvers::HessianApproximation;
+    let mut p = Hs71Exact(hs71());
+    let exact = Sqp::new(SqpSettings::default().hessian(HessianApproximation::Exact)).solve(
+        &mut p,
+        &[1.0, 5.0, 5.0, 1.0],
+        None,
+    );
+    assert!(exact.status.is_converged(), "{:?}", exact.status);
+    assert!((exact.f - 17.014_017_3).abs() < 1e-6);
+    assert!(exact.iterations <= 20, "{} iterations", exact.iterations);
+    assert!(exact.kkt.stationarity < 1e-6 && exact.kkt.feasibility < 1e-9);
+}
