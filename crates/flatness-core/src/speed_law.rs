@@ -311,6 +311,16 @@ impl SpeedLawKind {
         }
     }
 
+    /// The parameters as functions of the polynomial coefficients, for the kinds where that
+    /// map is one-to-one (Eq. 36, the cone); `None` for Eq. 20 (redundant).
+    pub fn params_of_quadratic<T: Scalar>(&self, q: &Quadratic<T>) -> Option<Vec<T>> {
+        match self {
+            Self::Eq36 => Some(vec![q.c0, q.c1, q.c2]),
+            Self::Eq20Cone => Some(vec![q.c0, q.c0 + q.c1 * T::cst(0.5), q.c0 + q.c1 + q.c2]),
+            Self::Eq20 => None,
+        }
+    }
+
     /// The polynomial coefficients of the law.
     pub fn quadratic<T: Scalar>(&self, p: &[T]) -> Quadratic<T> {
         match self {

@@ -36,7 +36,7 @@ use crate::{AttitudeError, Quat, QuatBezier, RigidBody, TorqueBounds};
 use flatness_core::trajectory::{linspace, sample};
 use flatness_core::{SpeedLaw, SpeedLawKind, Trajectory};
 use serde::{Deserialize, Serialize};
-use solvers::{ClarabelQp, Scaled, Sqp, SqpSettings, SqpStatus};
+use solvers::{ClarabelQp, HessianApproximation, Scaled, Sqp, SqpSettings, SqpStatus};
 
 /// A maneuver: body, torque bounds and boundary attitudes and rates.
 #[derive(Debug, Clone, PartialEq)]
@@ -151,6 +151,8 @@ pub struct SlewSettings {
     pub sqp: SqpSettings,
     /// QP engine.
     pub qp: QpBackend,
+    /// Exact Lagrangian Hessians (second-order duals) instead of BFGS when polishing.
+    pub exact_hessian: bool,
     /// SQP iterations every start gets before the most promising are continued
     /// (0: every start runs to convergence).
     pub explore_iterations: usize,
@@ -176,6 +178,7 @@ impl Default for SlewSettings {
             dense_factor: 10,
             sqp: SqpSettings::default().max_iter(300).tol(1e-9),
             qp: QpBackend::GoldfarbIdnani,
+            exact_hessian: false,
             explore_iterations: 10,
             polish: 4,
             paper_guess: false,
@@ -429,6 +432,14 @@ pub fn solve(m: &Maneuver, s: &SlewSettings) -> Result<SlewSolution, AttitudeErr
     // stage 1: every start for a few SQP iterations; stage 2: the most promising ones to
     // convergence (all of them when `explore_iterations == 0`)
     let mut iterations = 0;
+    let polish_sqp = SqpSettings {
+        hessian: if s.exact_hessian {
+            HessianApproximation::Exact
+        } else {
+            HessianApproximation::Bfgs
+        },
+        ..s.sqp.clone()
+    };
     let explore = SqpSettings {
         max_iter: if s.explore_iterations == 0 {
             s.sqp.max_iter
@@ -455,7 +466,7 @@ pub fn solve(m: &Maneuver, s: &SlewSettings) -> Result<SlewSolution, AttitudeErr
         let run = if run.status.is_converged() && coarse.len() == taus.len() {
             run
         } else {
-            let r = run_sqp(m, &layout, &taus, &run.x, &s.sqp, s.qp);
+            let r = run_sqp(m, &layout, &taus, &run.x, &polish_sqp, s.qp);
             iterations += r.iterations;
             r
         };

@@ -9,7 +9,7 @@ use crate::{AttitudeError, QuatBezier};
 use flatness_core::time_map::virtual_to_time;
 use flatness_core::{Jet, Quadratic, Scalar, SpeedLaw, SpeedLawKind};
 use nalgebra::{Const, DMatrix, U1};
-use num_dual::{Derivative, DualSVec64};
+use num_dual::{Derivative, Dual2SVec64, DualSVec64};
 use solvers::{Nlp, NlpDims, SolverError};
 
 /// Margin of the speed-law positivity rows, `g_i(p) >= LAMBDA_MARGIN`.
@@ -376,6 +376,88 @@ impl<'a> SlewNlp<'a> {
         Ok(())
     }
 
+    /// Lagrangian Hessian over the effective variables with second-order duals
+    /// (`Dual2SVec64`), mapped to the free variables by the linear coefficient map.
+    fn hessian_n<const N: usize>(
+        &self,
+        x: &[f64],
+        sigma: f64,
+        y_in: &[f64],
+        h: &mut DMatrix<f64>,
+    ) -> Result<bool, SolverError> {
+        let nb = 6 * self.layout.orders_per_end();
+        let full = self.layout.full(x);
+        let nbf = self.free_boundary.len();
+        let ne = nbf + 3;
+        let seed = |v: f64, i: usize| {
+            Dual2SVec64::<N>::new(
+                v,
+                Derivative::derivative_generic(U1, Const::<N>, i),
+                Derivative::none(),
+            )
+        };
+        let mut boundary: Vec<Dual2SVec64<N>> = full[..nb]
+            .iter()
+            .map(|&v| Dual2SVec64::<N>::from(v))
+            .collect();
+        for (e, &k) in self.free_boundary.iter().enumerate() {
+            let i = self.layout.free[k];
+            boundary[i] = seed(full[i], e);
+        }
+        let q = self.layout.law.quadratic(&full[nb..]);
+        let qd = Quadratic {
+            c0: seed(q.c0, nbf),
+            c1: seed(q.c1, nbf + 1),
+            c2: seed(q.c2, nbf + 2),
+        };
+        let hess = |d: &Dual2SVec64<N>| d.v2.unwrap_generic(Const::<N>, Const::<N>);
+        let mut he = hess(&qd.time(Dual2SVec64::<N>::from(1.0))) * sigma;
+        let nt = self.n_torque_rows();
+        let active: Vec<usize> = (0..y_in.len()).filter(|&r| y_in[r] != 0.0).collect();
+        if active.iter().any(|&r| r < nt) {
+            let curve = curve_from_parts(self.man, self.layout, &boundary, &qd)
+                .map_err(|e| SolverError::Invalid(e.to_string()))?;
+            let prep = Prepared::new(&curve, &self.identity);
+            let mut j_last = usize::MAX;
+            let mut six = [Dual2SVec64::<N>::from(0.0); 6];
+            for &r in active.iter().filter(|&&r| r < nt) {
+                let j = r / 6;
+                if j != j_last {
+                    let t = torque_of_jet(
+                        self.man,
+                        prep.jet2(&self.basis[j]),
+                        qd.eval(Dual2SVec64::<N>::from(self.taus[j])),
+                    );
+                    self.rows_of_torque(t, &mut six);
+                    j_last = j;
+                }
+                he -= hess(&six[r % 6]) * y_in[r];
+            }
+        }
+        if let Some(p) = self.layout.law.params_of_quadratic(&qd) {
+            let law = self.law_rows(&p);
+            for &r in active.iter().filter(|&&r| r >= nt) {
+                he -= hess(&law[r - nt]) * y_in[r];
+            }
+        } else if active.iter().any(|&r| r >= nt) {
+            return Ok(false);
+        }
+        // H_x = M' H_e M with M the map from free variables to effective ones
+        let nf = x.len();
+        let mut m = DMatrix::zeros(ne, nf);
+        for (ei, &k) in self.free_boundary.iter().enumerate() {
+            m[(ei, k)] = 1.0;
+        }
+        for (li, &k) in self.free_law.iter().enumerate() {
+            for c in 0..3 {
+                m[(nbf + c, k)] = self.coeff_map[li][c];
+            }
+        }
+        let he = DMatrix::from_fn(ne, ne, |i, j| he[(i, j)]);
+        *h = m.transpose() * he * &m;
+        Ok(true)
+    }
+
     fn gradient_n<const N: usize>(&self, x: &[f64], g: &mut [f64]) {
         let nf = x.len();
         let xd: Vec<DualSVec64<N>> = (0..nf).map(|i| Self::seed::<N>(x[i], i)).collect();
@@ -459,6 +541,18 @@ impl Nlp for SlewNlp<'_> {
         )
     }
 
+    fn lagrangian_hessian(
+        &mut self,
+        x: &[f64],
+        sigma: f64,
+        _y_eq: &[f64],
+        y_in: &[f64],
+        h: &mut DMatrix<f64>,
+    ) -> Result<bool, SolverError> {
+        let ne = self.free_boundary.len() + 3;
+        dispatch!(ne, self.hessian_n::<N>(x, sigma, y_in, h))
+    }
+
     /// Semi-infinite screening: for each torque row sequence (axis, side) the discrete
     /// local minima of the slack below `screen` and their neighbours, plus all law rows.
     fn working_set(&self, _x: &[f64], c_in: &[f64]) -> Vec<usize> {
@@ -485,5 +579,78 @@ impl Nlp for SlewNlp<'_> {
         out.sort_unstable();
         out.dedup();
         out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{RigidBody, TorqueBounds};
+    use flatness_core::trajectory::linspace;
+
+    /// The dual-number Lagrangian Hessian equals central differences of the exact
+    /// Lagrangian gradient (objective gradient minus multiplier-weighted Jacobian rows).
+    #[test]
+    fn lagrangian_hessian_matches_differences_of_exact_gradients() {
+        for (law, w) in [(SpeedLawKind::Eq20, 0.0), (SpeedLawKind::Eq36, 0.1)] {
+            let m = Maneuver::new(
+                RigidBody::principal([3.0, 1.0, 2.0]).unwrap(),
+                TorqueBounds::symmetric([1.0; 3]).unwrap(),
+                [0.0, 0.0, 0.0, 1.0],
+                [0.0, 0.0, 1.0, 0.0],
+                [w, -w, w],
+                [0.0; 3],
+            )
+            .unwrap();
+            let layout = Layout::new(7, law, &[]).unwrap();
+            let mut nlp = SlewNlp::new(&m, &layout, linspace(20));
+            let nf = layout.free.len();
+            let mut x: Vec<f64> = (0..nf).map(|i| 0.3 * ((i as f64) * 1.7).sin()).collect();
+            let nb = 6 * layout.orders_per_end();
+            for (k, &i) in layout.free.iter().enumerate() {
+                if i >= nb {
+                    x[k] = [0.2, 0.25, 0.3][(i - nb) % 3];
+                }
+            }
+            let dims = nlp.dims();
+            let rows: Vec<usize> = vec![3, 17, 40, 61, 100, dims.m_in - 1];
+            let mut y = vec![0.0; dims.m_in];
+            for (k, &r) in rows.iter().enumerate() {
+                y[r] = 0.3 + 0.1 * k as f64;
+            }
+            let grad_l = |nlp: &mut SlewNlp, x: &[f64]| -> Vec<f64> {
+                let mut g = vec![0.0; nf];
+                nlp.gradient(x, &mut g).unwrap();
+                let mut je = DMatrix::zeros(0, nf);
+                let mut ji = DMatrix::zeros(rows.len(), nf);
+                nlp.jacobian(x, &rows, &mut je, &mut ji).unwrap();
+                (0..nf)
+                    .map(|c| {
+                        g[c] - rows
+                            .iter()
+                            .enumerate()
+                            .map(|(k, &r)| y[r] * ji[(k, c)])
+                            .sum::<f64>()
+                    })
+                    .collect()
+            };
+            let mut h = DMatrix::zeros(nf, nf);
+            assert!(nlp.lagrangian_hessian(&x, 1.0, &[], &y, &mut h).unwrap());
+            for c in 0..nf {
+                let step = 1e-5;
+                let (mut xp, mut xm) = (x.clone(), x.clone());
+                xp[c] += step;
+                xm[c] -= step;
+                let (gp, gm) = (grad_l(&mut nlp, &xp), grad_l(&mut nlp, &xm));
+                for r in 0..nf {
+                    let fd = (gp[r] - gm[r]) / (2.0 * step);
+                    assert!(
+                        (fd - h[(r, c)]).abs() < 1e-5 * (1.0 + fd.abs()),
+                        "{law:?} H[{r},{c}] = {} vs {fd}",
+                        h[(r, c)]
+                    );
+                }
+            }
+        }
     }
 }
