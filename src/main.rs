@@ -49,6 +49,10 @@ enum Command {
         /// Only the 25-point rows (a quick check).
         #[arg(long)]
         quick: bool,
+        /// Exit 1 unless every IDVD row converged within 0.5 % of the paper's t_f and every
+        /// eigenaxis row matches the closed form.
+        #[arg(long)]
+        check: bool,
     },
 }
 
@@ -137,7 +141,8 @@ fn main() -> ExitCode {
             json,
             markdown,
             quick,
-        } => idvd::reproduce::command(json, markdown, quick),
+            check,
+        } => idvd::reproduce::command(json, markdown, quick, check),
     };
     r.unwrap_or_else(|code| code)
 }

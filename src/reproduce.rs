@@ -324,6 +324,7 @@ pub fn command(
     json: Option<PathBuf>,
     md: Option<PathBuf>,
     quick: bool,
+    check: bool,
 ) -> Result<ExitCode, ExitCode> {
     println!("Reproducing Tables 2-6 (IDVD in the paper's setting: Eq. 20 with a..e >= 0, torque bound at tau = linspace(0, 1, N));");
     println!("'free' = Eq. 36 with only lambda > 0 on [0, 1]. Times are ours (this machine) beside the paper's MATLAB times.");
@@ -359,6 +360,26 @@ pub fn command(
     if failed > 0 {
         eprintln!("{failed} IDVD rows did not converge");
         return Ok(ExitCode::from(1));
+    }
+    if check {
+        let within = |r: &Row| {
+            if r.method == "idvd" {
+                r.rel_diff <= 0.005
+            } else {
+                r.rel_diff.abs() < 2e-5
+            }
+        };
+        let bad: Vec<&Row> = rows.iter().filter(|r| !within(r)).collect();
+        for r in &bad {
+            eprintln!(
+                "check failed: table {} {} order {:?} N {:?}: t_f {} vs paper {}",
+                r.table, r.method, r.order, r.points, r.tf, r.paper_tf
+            );
+        }
+        if !bad.is_empty() {
+            return Ok(ExitCode::from(1));
+        }
+        println!("check: every IDVD row within 0.5 % of the paper, every eigenaxis row at the closed form");
     }
     Ok(ExitCode::SUCCESS)
 }
