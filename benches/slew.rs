@@ -1,7 +1,8 @@
 //! Whole-solve benchmarks of the IDVD planner as `idvd solve` runs it (starts and, in the
 //! default continuous mode, the exchange rounds included), on Table 2's maneuver (Case 1,
 //! 180 deg about z, rest to rest). The Clarabel-QP rows are the baseline the dense
-//! active-set QP is measured against in the same run.
+//! active-set QP is measured against in the same run, the exact-Hessian rows the baseline of
+//! the BFGS default.
 //!
 //! `cargo bench --bench slew`
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
@@ -46,6 +47,21 @@ fn bench(c: &mut Criterion) {
         };
         g.bench_with_input(
             BenchmarkId::new(format!("order{order}_points_clarabel_qp"), 100),
+            &s,
+            |b, s| b.iter(|| solve(&m, s).unwrap().tf),
+        );
+    }
+    // Hessian baseline: exact Lagrangian Hessians (second-order duals) when polishing
+    for order in [5usize, 7] {
+        let s = SlewSettings {
+            order,
+            points: 100,
+            feasibility: Feasibility::Points,
+            exact_hessian: true,
+            ..SlewSettings::default()
+        };
+        g.bench_with_input(
+            BenchmarkId::new(format!("order{order}_points_exact_hessian"), 100),
             &s,
             |b, s| b.iter(|| solve(&m, s).unwrap().tf),
         );
