@@ -32,6 +32,7 @@
 //! assert_eq!(tr.control_names, ["Tx", "Ty", "Tz"]);
 //! ```
 
+#![warn(missing_docs)]
 pub use attitude;
 pub use flatness_core as core;
 pub use solvers;

@@ -31,6 +31,7 @@
 //! println!("t_f = {:.4} s", Eq36.final_time(&p));
 //! ```
 
+#![warn(missing_docs)]
 // Per-axis loops `for i in 0..3` over several arrays read like the equations.
 #![allow(clippy::needless_range_loop)]
 

@@ -25,6 +25,7 @@
 //! assert!((tf - q).abs() < 1e-12);
 //! ```
 
+#![warn(missing_docs)]
 pub mod error;
 pub mod flat_output;
 pub mod integrate;

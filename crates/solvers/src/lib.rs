@@ -34,6 +34,7 @@
 //! assert!((r.x[0] - 0.5).abs() < 1e-8 && (r.x[1] - 1.5).abs() < 1e-8);
 //! ```
 
+#![warn(missing_docs)]
 pub mod clarabel_qp;
 pub mod collocation;
 pub mod error;

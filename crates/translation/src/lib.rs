@@ -19,6 +19,7 @@
 //! let (_x, u): (_, Vector3<f64>) = cw.inverse_dynamics(&y);
 //! assert!(u.norm().is_finite());
 //! ```
+#![warn(missing_docs)]
 use flatness_core::flat_output::check_tau;
 use flatness_core::{series, CoreError, FlatOutput, InverseDynamics, Jet, Scalar};
 use nalgebra::{DMatrix, SVector, Vector3};
