@@ -36,35 +36,37 @@ fn bench(c: &mut Criterion) {
             );
         }
     }
-    // QP engine baseline: the same solves with Clarabel subproblems
+    // baselines of the same 100-point solves: Clarabel QP subproblems, exact Hessians
     for order in [5usize, 7] {
-        let s = SlewSettings {
+        let base = SlewSettings {
             order,
             points: 100,
             feasibility: Feasibility::Points,
-            qp: QpBackend::Clarabel,
             ..SlewSettings::default()
         };
-        g.bench_with_input(
-            BenchmarkId::new(format!("order{order}_points_clarabel_qp"), 100),
-            &s,
-            |b, s| b.iter(|| solve(&m, s).unwrap().tf),
-        );
-    }
-    // Hessian baseline: exact Lagrangian Hessians (second-order duals) when polishing
-    for order in [5usize, 7] {
-        let s = SlewSettings {
-            order,
-            points: 100,
-            feasibility: Feasibility::Points,
-            exact_hessian: true,
-            ..SlewSettings::default()
-        };
-        g.bench_with_input(
-            BenchmarkId::new(format!("order{order}_points_exact_hessian"), 100),
-            &s,
-            |b, s| b.iter(|| solve(&m, s).unwrap().tf),
-        );
+        let variants = [
+            (
+                "clarabel_qp",
+                SlewSettings {
+                    qp: QpBackend::Clarabel,
+                    ..base.clone()
+                },
+            ),
+            (
+                "exact_hessian",
+                SlewSettings {
+                    exact_hessian: true,
+                    ..base
+                },
+            ),
+        ];
+        for (name, s) in variants {
+            g.bench_with_input(
+                BenchmarkId::new(format!("order{order}_points_{name}"), 100),
+                &s,
+                |b, s| b.iter(|| solve(&m, s).unwrap().tf),
+            );
+        }
     }
     g.finish();
 }
