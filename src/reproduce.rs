@@ -5,7 +5,9 @@
 //! `lambda > 0` on `[0, 1]`). Point counts are solved in the order 25, 50, 100 with the
 //! previous solution as an extra (warm) start. The paper's numbers are the reference
 //! columns; ours are computed here.
+use attitude::slew::SlewSolution;
 use attitude::slew::{solve, Feasibility, Maneuver, SlewSettings};
+use attitude::time_optimal::{self, Guess, ReferenceSettings, Verification};
 use attitude::{EigenaxisSlew, RigidBody, TorqueBounds};
 use flatness_core::SpeedLawKind;
 use serde::Serialize;
@@ -29,7 +31,12 @@ pub struct PaperCase {
     pub eigenaxis: Option<f64>,
     /// Paper's IDVD rows `(order, points, t_f, time_s)`.
     pub idvd: [(usize, usize, f64, f64); 6],
+    /// Paper's GPOPS rows `(nodes, time_s, t_f)`.
+    pub gpops: [(usize, f64, f64); 3],
 }
+
+/// Bilimoria and Wie's optimum for Table 2 (Case 1, 180 deg), as quoted by the paper.
+pub const BILIMORIA_WIE: f64 = 3.2431;
 
 /// Tables 2-6 of the paper (reference values as printed).
 pub const PAPER: [PaperCase; 5] = [
@@ -47,6 +54,11 @@ pub const PAPER: [PaperCase; 5] = [
             (7, 50, 3.3769, 69.8),
             (7, 100, 3.3776, 121.2),
         ],
+        gpops: [
+            (25, 15.5, 3.2573),
+            (50, 200.5, 3.2859),
+            (100, 5962.8, 3.2430),
+        ],
     },
     PaperCase {
         table: 3,
@@ -61,6 +73,11 @@ pub const PAPER: [PaperCase; 5] = [
             (7, 25, 4.6768, 24.3),
             (7, 50, 4.6846, 41.2),
             (7, 100, 4.6869, 80.4),
+        ],
+        gpops: [
+            (25, 22.2, 4.4609),
+            (50, 520.1, 4.4499),
+            (100, 1893.9, 4.4528),
         ],
     },
     PaperCase {
@@ -77,6 +94,11 @@ pub const PAPER: [PaperCase; 5] = [
             (7, 50, 2.5058, 58.9),
             (7, 100, 2.5058, 77.3),
         ],
+        gpops: [
+            (25, 20.7, 2.4336),
+            (50, 120.0, 2.4332),
+            (100, 236.2, 2.4296),
+        ],
     },
     PaperCase {
         table: 5,
@@ -92,6 +114,11 @@ pub const PAPER: [PaperCase; 5] = [
             (7, 50, 3.5389, 80.4),
             (7, 100, 3.5394, 158.8),
         ],
+        gpops: [
+            (25, 17.4, 3.4450),
+            (50, 166.0, 3.4408),
+            (100, 1432.1, 3.4430),
+        ],
     },
     PaperCase {
         table: 6,
@@ -106,6 +133,11 @@ pub const PAPER: [PaperCase; 5] = [
             (7, 25, 2.4885, 27.9),
             (7, 50, 2.4895, 41.5),
             (7, 100, 2.4896, 90.6),
+        ],
+        gpops: [
+            (25, 48.3, 2.4028),
+            (50, 333.9, 2.4016),
+            (100, 1182.6, 2.4011),
         ],
     },
 ];
@@ -163,6 +195,12 @@ pub struct Row {
     pub dense_overshoot: f64,
     /// `t_f` with the free positive quadratic (Eq. 36, `lambda > 0`).
     pub tf_free: Option<f64>,
+    /// Pseudospectral rows: the initial guess (`idvd`, `eigenaxis`, ...).
+    pub start: Option<String>,
+    /// Pseudospectral rows: SQP iterations (coarse and fine solves).
+    pub iterations: Option<usize>,
+    /// Pseudospectral rows: forward-integration checks of the controls.
+    pub verification: Option<Verification>,
 }
 
 /// Solve every row (only the 25-point rows when `quick`).
@@ -189,10 +227,14 @@ pub fn rows(quick: bool, mut progress: impl FnMut(&Row)) -> Vec<Row> {
                 best_start: 0,
                 dense_overshoot: 0.0,
                 tf_free: None,
+                start: None,
+                iterations: None,
+                verification: None,
             };
             progress(&row);
             out.push(row);
         }
+        let mut best_idvd: Option<SlewSolution> = None;
         for order in [5usize, 7] {
             let mut warm: [Option<Vec<f64>>; 2] = [None, None];
             for &(o, n, paper_tf, paper_time) in case.idvd.iter().filter(|r| r.0 == order) {
@@ -268,13 +310,112 @@ pub fn rows(quick: bool, mut progress: impl FnMut(&Row)) -> Vec<Row> {
                     best_start,
                     dense_overshoot,
                     tf_free: Some(tfs[1]),
+                    start: None,
+                    iterations: main.as_ref().map(|(s, _)| s.iterations),
+                    verification: None,
                 };
+                progress(&row);
+                out.push(row);
+                if let Some((sol, _)) = main {
+                    if sol.status.is_converged() && best_idvd.as_ref().is_none_or(|b| sol.tf < b.tf)
+                    {
+                        best_idvd = Some(sol);
+                    }
+                }
+            }
+        }
+        let Some(warm) = best_idvd else { continue };
+        let Ok(guess) = Guess::idvd(&warm, 400) else {
+            continue;
+        };
+        for &(nodes, paper_time, paper_tf) in &case.gpops {
+            if quick && nodes != 25 {
+                continue;
+            }
+            let row = pseudospectral_row(case, &m, &guess, nodes, paper_tf, Some(paper_time));
+            progress(&row);
+            out.push(row);
+            if case.table == 2 && nodes == 100 {
+                let mut bw = row_clone_as(&out[out.len() - 1], "optimal");
+                bw.paper_tf = BILIMORIA_WIE;
+                bw.paper_time_s = None;
+                bw.rel_diff = (bw.tf - BILIMORIA_WIE) / BILIMORIA_WIE;
+                progress(&bw);
+                out.push(bw);
+            }
+        }
+        if case.table == 2 {
+            // the other initial guess: the eigenaxis slew, as is (a symmetric KKT point of
+            // the transcription) and with a symmetry-breaking perturbation
+            for pert in [0.0, 0.2] {
+                let Ok(g) = Guess::eigenaxis(&m, pert) else {
+                    continue;
+                };
+                let row = pseudospectral_row(case, &m, &g, 25, case.gpops[0].2, None);
                 progress(&row);
                 out.push(row);
             }
         }
     }
     out
+}
+
+fn row_clone_as(r: &Row, method: &str) -> Row {
+    let mut c = r.clone();
+    c.method = method.into();
+    c
+}
+
+/// Nodes of the coarse solve that starts the finer ones (mesh continuation).
+pub const COARSE_NODES: usize = 25;
+
+/// One Gauss pseudospectral row: solve, then verify by forward integration.
+fn pseudospectral_row(
+    case: &PaperCase,
+    m: &Maneuver,
+    guess: &Guess,
+    nodes: usize,
+    paper_tf: f64,
+    paper_time_s: Option<f64>,
+) -> Row {
+    let settings = ReferenceSettings {
+        nodes,
+        coarse_nodes: (nodes > COARSE_NODES).then_some(COARSE_NODES),
+        sqp: solvers::SparseSqpSettings::default().max_iter(150),
+        ..ReferenceSettings::default()
+    };
+    let sol = time_optimal::solve(m, guess, &settings, None);
+    let (tf, status, time, iterations, verification) = match &sol {
+        Ok(s) => (
+            s.tf,
+            format!("{:?}", s.status),
+            s.solve_time_s,
+            Some(s.iterations),
+            time_optimal::verify(m, s, 2000).ok(),
+        ),
+        Err(e) => (f64::NAN, format!("Error({e})"), 0.0, None, None),
+    };
+    Row {
+        table: case.table,
+        method: "gauss-ps".into(),
+        order: None,
+        points: Some(nodes),
+        paper_tf,
+        paper_time_s,
+        tf,
+        rel_diff: (tf - paper_tf) / paper_tf,
+        solve_time_s: time,
+        status,
+        starts: 1,
+        best_start: 0,
+        dense_overshoot: verification
+            .map(|v| v.lagrange_overshoot)
+            .unwrap_or(f64::NAN),
+        tf_free: None,
+        start: Some(guess.name.clone()),
+        iterations,
+        verification,
+    }
 }
 
 /// Markdown tables, one per paper table.
@@ -293,7 +434,10 @@ pub fn markdown(rows: &[Row]) -> String {
         );
         let _ = writeln!(s, "| method | N | paper t_f | paper time (s) | our t_f | diff | our time (ms) | dense overshoot | status (start) | t_f, free lambda > 0 |");
         let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|");
-        for r in rows.iter().filter(|r| r.table == case.table) {
+        for r in rows
+            .iter()
+            .filter(|r| r.table == case.table && r.start.is_none())
+        {
             let name = match r.order {
                 Some(o) => format!("IDVD order {o}"),
                 None => "eigenaxis".into(),
@@ -315,6 +459,47 @@ pub fn markdown(rows: &[Row]) -> String {
                 r.tf_free.map(|t| format!("{t:.4}")).unwrap_or_else(|| "-".into()),
             );
         }
+        let ps: Vec<&Row> = rows
+            .iter()
+            .filter(|r| r.table == case.table && r.start.is_some())
+            .collect();
+        if ps.is_empty() {
+            continue;
+        }
+        let _ = writeln!(s, "\nGauss pseudospectral (our GPOPS rows; `optimal` compares our 100-node value with Bilimoria-Wie):\n");
+        let _ = writeln!(s, "| row | guess | nodes | paper t_f | paper time (s) | our t_f | diff | our time (s) | SQP iterations | status | Lagrange overshoot | final error, Lagrange controls (deg) | clipped linear (deg) |");
+        let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+        for r in ps {
+            let v = r.verification;
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {:.4} | {} | {:.4} | {:+.2}% | {:.2} | {} | {} | {} | {} | {} |",
+                if r.method == "optimal" {
+                    "optimal (Bilimoria-Wie)"
+                } else {
+                    "GPOPS"
+                },
+                r.start.as_deref().unwrap_or("-"),
+                r.points.unwrap_or(0),
+                r.paper_tf,
+                r.paper_time_s
+                    .map(|t| format!("{t:.1}"))
+                    .unwrap_or_else(|| "-".into()),
+                r.tf,
+                100.0 * r.rel_diff,
+                r.solve_time_s,
+                r.iterations
+                    .map(|i| i.to_string())
+                    .unwrap_or_else(|| "-".into()),
+                r.status,
+                v.map(|v| format!("{:+.1}%", 100.0 * v.lagrange_overshoot))
+                    .unwrap_or_else(|| "-".into()),
+                v.map(|v| format!("{:.1e}", v.lagrange_attitude_error_deg))
+                    .unwrap_or_else(|| "-".into()),
+                v.map(|v| format!("{:.1e}", v.linear_attitude_error_deg))
+                    .unwrap_or_else(|| "-".into()),
+            );
+        }
     }
     s
 }
@@ -328,7 +513,24 @@ pub fn command(
 ) -> Result<ExitCode, ExitCode> {
     println!("Reproducing Tables 2-6 (IDVD in the paper's setting: Eq. 20 with a..e >= 0, torque bound at tau = linspace(0, 1, N));");
     println!("'free' = Eq. 36 with only lambda > 0 on [0, 1]. Times are ours (this machine) beside the paper's MATLAB times.");
+    println!("Gauss pseudospectral rows: LG collocation, final state by Gauss quadrature, sparse SQP with Clarabel QPs, started from our best IDVD solution (nodes > 25: from the 25-node solution).");
     let rows = rows(quick, |r| {
+        if r.start.is_some() {
+            println!(
+                "table {} {:>9} {:>12} {:>4} nodes: paper {:.4}  ours {:.4} ({:+.2}%)  {:.2} s  {} iterations  {}",
+                r.table,
+                r.method,
+                r.start.as_deref().unwrap_or(""),
+                r.points.unwrap_or(0),
+                r.paper_tf,
+                r.tf,
+                100.0 * r.rel_diff,
+                r.solve_time_s,
+                r.iterations.unwrap_or(0),
+                r.status,
+            );
+            return;
+        }
         println!(
             "table {} {:>9} {:>5} {:>4}: paper {:.4}  ours {:.4} ({:+.2}%)  {:.1} ms  {}  overshoot {:.1e}  free {}",
             r.table,
@@ -357,14 +559,28 @@ pub fn command(
         .iter()
         .filter(|r| r.method == "idvd" && r.status != "Converged")
         .count();
-    if failed > 0 {
-        eprintln!("{failed} IDVD rows did not converge");
+    let ps_failed = rows
+        .iter()
+        .filter(|r| {
+            r.start.as_deref() == Some("idvd")
+                && r.status != "Converged"
+                && r.status != "Acceptable"
+        })
+        .count();
+    if failed + ps_failed > 0 {
+        eprintln!(
+            "{failed} IDVD rows and {ps_failed} IDVD-started pseudospectral rows did not converge"
+        );
         return Ok(ExitCode::from(1));
     }
     if check {
         let within = |r: &Row| {
             if r.method == "idvd" {
                 r.rel_diff <= 0.005
+            } else if r.start.is_some() {
+                // pseudospectral: the 100-node rows within 0.2 % of the paper's GPOPS
+                // (and of Bilimoria-Wie); eigenaxis-started rows are reported only
+                r.start.as_deref() != Some("idvd") || r.points != Some(100) || r.rel_diff <= 0.002
             } else {
                 r.rel_diff.abs() < 2e-5
             }
@@ -379,7 +595,7 @@ pub fn command(
         if !bad.is_empty() {
             return Ok(ExitCode::from(1));
         }
-        println!("check: every IDVD row within 0.5 % of the paper, every eigenaxis row at the closed form");
+        println!("check: every IDVD row within 0.5 % of the paper, every eigenaxis row at the closed form, every 100-node pseudospectral row within 0.2 % of the paper");
     }
     Ok(ExitCode::SUCCESS)
 }

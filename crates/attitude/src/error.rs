@@ -51,6 +51,9 @@ pub enum AttitudeError {
     /// The boundary conditions cannot be met (e.g. speed law not positive at an end).
     #[error("boundary conditions cannot be matched: {0}")]
     Unmatchable(String),
+    /// A transcription or solver input error.
+    #[error(transparent)]
+    Solver(#[from] solvers::SolverError),
     /// An error of the vehicle-agnostic layer.
     #[error(transparent)]
     Core(#[from] CoreError),

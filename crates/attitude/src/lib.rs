@@ -44,6 +44,7 @@ pub mod exp_log;
 pub mod quaternion;
 pub mod rigid_body;
 pub mod slew;
+pub mod time_optimal;
 
 pub use bezier::QuatBezier;
 pub use eigenaxis::EigenaxisSlew;

@@ -81,6 +81,17 @@ impl RigidBody {
         ]
     }
 
+    /// Euler's equations (Eq. 2) over any scalar (for the transcriptions' dual numbers).
+    pub fn euler<T: Scalar>(&self, omega: [T; 3], torque: [T; 3]) -> [T; 3] {
+        let g = cross(omega, self.apply(omega));
+        let r = [torque[0] - g[0], torque[1] - g[1], torque[2] - g[2]];
+        std::array::from_fn(|i| {
+            r[0] * T::cst(self.inverse[i][0])
+                + r[1] * T::cst(self.inverse[i][1])
+                + r[2] * T::cst(self.inverse[i][2])
+        })
+    }
+
     /// Euler's equations (Eq. 2): `omega_t = I^{-1} (T - omega x I omega)`.
     pub fn angular_acceleration(&self, omega: [f64; 3], torque: [f64; 3]) -> [f64; 3] {
         let g = cross(omega, self.apply(omega));

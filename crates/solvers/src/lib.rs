@@ -40,16 +40,23 @@ pub mod collocation;
 pub mod error;
 pub mod goldfarb_idnani;
 pub mod nlp;
+pub mod ocp;
+pub mod pseudospectral;
 pub mod qp;
 pub mod scaled;
+pub mod sparse;
+pub mod sparse_sqp;
 pub mod sqp;
 
 pub use clarabel_qp::ClarabelQp;
 pub use error::SolverError;
 pub use goldfarb_idnani::GoldfarbIdnani;
 pub use nlp::{Nlp, NlpDims};
+pub use ocp::OptimalControlProblem;
+pub use pseudospectral::{Collocation, Pseudospectral, PseudospectralNlp, PseudospectralSolution};
 pub use qp::{DenseQp, QpSolution, QpSolver};
 pub use scaled::Scaled;
+pub use sparse_sqp::{SparseNlp, SparseSqp, SparseSqpSettings};
 pub use sqp::{
     HessianApproximation, Iteration, KktResiduals, Observer, Sqp, SqpResult, SqpSettings, SqpStatus,
 };

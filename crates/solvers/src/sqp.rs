@@ -20,6 +20,9 @@ use serde::{Deserialize, Serialize};
 pub enum SqpStatus {
     /// KKT conditions met to the tolerances.
     Converged,
+    /// Feasible, the objective stagnant and stationarity near tolerance (the sparse SQP's
+    /// "acceptable" level, for degenerate problems that converge only linearly).
+    Acceptable,
     /// Iteration limit reached; the best iterate is returned.
     MaxIterations,
     /// The linearised constraints stay inconsistent (locally infeasible problem).
@@ -36,6 +39,11 @@ impl SqpStatus {
     /// True for [`SqpStatus::Converged`].
     pub fn is_converged(&self) -> bool {
         matches!(self, SqpStatus::Converged)
+    }
+
+    /// True for [`SqpStatus::Converged`] and [`SqpStatus::Acceptable`].
+    pub fn is_success(&self) -> bool {
+        matches!(self, SqpStatus::Converged | SqpStatus::Acceptable)
     }
 }
 

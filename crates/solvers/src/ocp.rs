@@ -1,0 +1,38 @@
+//! Minimum-time optimal control problems, the input of the direct transcriptions.
+use flatness_core::Scalar;
+
+/// `min t_f` subject to `x' = f(x, u)`, `x(0) = x_0`, `x(t_f) = x_f`, box bounds on the
+/// states and controls and on `t_f`.
+///
+/// The dynamics are generic over [`Scalar`], so the transcription differentiates them with
+/// num-dual (first and second order, per node) and nobody writes a Jacobian by hand. They
+/// are autonomous (no explicit time).
+pub trait OptimalControlProblem {
+    /// State dimension.
+    fn state_dim(&self) -> usize;
+    /// Control dimension.
+    fn control_dim(&self) -> usize;
+    /// `dx = f(x, u)`.
+    fn dynamics<T: Scalar>(&self, x: &[T], u: &[T], dx: &mut [T]);
+    /// Control bounds `(lower, upper)`.
+    fn control_bounds(&self) -> (Vec<f64>, Vec<f64>);
+    /// State bounds `(lower, upper)`; none by default.
+    fn state_bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        let n = self.state_dim();
+        (vec![f64::NEG_INFINITY; n], vec![f64::INFINITY; n])
+    }
+    /// `x(0)`.
+    fn initial_state(&self) -> Vec<f64>;
+    /// `x(t_f)`.
+    fn final_state(&self) -> Vec<f64>;
+    /// Bounds on the final time, `0 < lower < upper`.
+    fn final_time_bounds(&self) -> (f64, f64);
+    /// Names of the state components (for CSV headers).
+    fn state_names(&self) -> Vec<String> {
+        (0..self.state_dim()).map(|i| format!("x{i}")).collect()
+    }
+    /// Names of the control components.
+    fn control_names(&self) -> Vec<String> {
+        (0..self.control_dim()).map(|i| format!("u{i}")).collect()
+    }
+}

@@ -1,0 +1,852 @@
+//! Direct transcription of an [`OptimalControlProblem`] by the **Gauss pseudospectral
+//! method** (Benson, Huntington, Rao et al.; the method inside GPOPS), with its
+//! Legendre-Gauss-Radau variant beside it.
+//!
+//! Time is `t = (tau + 1) t_f / 2`, `tau in [-1, 1]`.
+//!
+//! * **Gauss** ([`Collocation::Gauss`]): `N` Legendre-Gauss (LG) nodes `tau_1..tau_N` in
+//!   `(-1, 1)`. The state is the Lagrange polynomial through `tau_0 = -1` and the LG nodes
+//!   (degree `N`); the dynamics are collocated at the LG nodes,
+//!   `sum_i D_ki X_i = (t_f / 2) f(X_k, U_k)`, and the final state comes from Gauss
+//!   quadrature, `X_f = X_0 + (t_f / 2) sum_k w_k f(X_k, U_k)`. Controls live at the LG
+//!   nodes only.
+//! * **Radau** ([`Collocation::Radau`]): `N` LGR nodes including `-1`; the state polynomial
+//!   runs through the LGR nodes and `+1` (degree `N`), the dynamics are collocated at the
+//!   LGR nodes and `X(+1) = x_f` is a support value.
+//!
+//! Variables are node-major, `[x_1, u_1, x_2, u_2, ..., t_f]` (fixed boundary states are not
+//! variables), so each node's derivatives form one dense block: a `DualSVec64` Jacobian and
+//! a `Dual2SVec64` Hessian of `s . f(x, u)` per node, scattered into the sparse matrices of
+//! [`SparseNlp`].
+use crate::collocation::{
+    barycentric_weights, differentiation_matrix, legendre_gauss, legendre_gauss_radau,
+};
+use crate::nlp::NlpDims;
+use crate::ocp::OptimalControlProblem;
+use crate::sparse_sqp::{SparseNlp, SparseSqp, SparseSqpSettings};
+use crate::sqp::{KktResiduals, Observer, SqpStatus};
+use crate::SolverError;
+use nalgebra::{Const, U1};
+use num_dual::{Derivative, Dual2SVec64, DualSVec64};
+use serde::{Deserialize, Serialize};
+
+/// Call `$f::<N>` with the smallest instantiated dual size `N >= $n`.
+macro_rules! dispatch {
+    ($n:expr, $self:ident . $f:ident :: <N> ( $($arg:expr),* )) => {
+        match $n {
+            0..=4 => $self.$f::<4>($($arg),*),
+            5..=6 => $self.$f::<6>($($arg),*),
+            7..=8 => $self.$f::<8>($($arg),*),
+            9..=10 => $self.$f::<10>($($arg),*),
+            11..=12 => $self.$f::<12>($($arg),*),
+            13..=16 => $self.$f::<16>($($arg),*),
+            _ => $self.$f::<24>($($arg),*),
+        }
+    };
+}
+
+/// Which collocation points.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Collocation {
+    /// Legendre-Gauss nodes, final state by Gauss quadrature (the Gauss pseudospectral
+    /// method, as in GPOPS).
+    Gauss,
+    /// Legendre-Gauss-Radau nodes (including `-1`), final state a support point.
+    Radau,
+}
+
+/// Where a support point's state comes from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Support {
+    Initial,
+    Final,
+    /// A variable starting at this column.
+    Free(usize),
+}
+
+/// The largest `state_dim + control_dim` the per-node dual numbers are instantiated for.
+pub const MAX_NODE_DIM: usize = 24;
+
+/// The transcribed NLP of a minimum-time problem.
+#[derive(Debug, Clone)]
+pub struct PseudospectralNlp<'a, P: OptimalControlProblem> {
+    problem: &'a P,
+    collocation: Collocation,
+    nx: usize,
+    nu: usize,
+    /// Collocation nodes on `[-1, 1]`.
+    tau: Vec<f64>,
+    /// Quadrature weights of the nodes.
+    weights: Vec<f64>,
+    /// Support points of the state polynomial.
+    support_tau: Vec<f64>,
+    supports: Vec<Support>,
+    /// `d[k][s]`: derivative of the `s`-th Lagrange basis polynomial at node `k`.
+    d: Vec<Vec<f64>>,
+    /// Support index of each node's state.
+    node_support: Vec<usize>,
+    /// First control column of each node.
+    u_col: Vec<usize>,
+    n: usize,
+    x0: Vec<f64>,
+    xf: Vec<f64>,
+}
+
+/// Per-node values and Jacobians `df/d(x, u)` (row-major `nx x nz`).
+struct NodeDerivs {
+    f: Vec<f64>,
+    jac: Vec<f64>,
+}
+
+impl<'a, P: OptimalControlProblem> PseudospectralNlp<'a, P> {
+    /// Transcribe `problem` with `nodes` collocation points.
+    pub fn new(
+        problem: &'a P,
+        collocation: Collocation,
+        nodes: usize,
+    ) -> Result<Self, SolverError> {
+        let (nx, nu) = (problem.state_dim(), problem.control_dim());
+        if nx == 0 || nodes < 2 {
+            return Err(SolverError::Invalid(
+                "a transcription needs states and at least 2 nodes".into(),
+            ));
+        }
+        if nx + nu > MAX_NODE_DIM {
+            return Err(SolverError::Invalid(format!(
+                "state_dim + control_dim = {} exceeds {MAX_NODE_DIM}",
+                nx + nu
+            )));
+        }
+        let x0 = problem.initial_state();
+        let xf = problem.final_state();
+        let (ulb, uub) = problem.control_bounds();
+        let (xlb, xub) = problem.state_bounds();
+        let (tlb, tub) = problem.final_time_bounds();
+        if x0.len() != nx
+            || xf.len() != nx
+            || ulb.len() != nu
+            || uub.len() != nu
+            || xlb.len() != nx
+            || xub.len() != nx
+        {
+            return Err(SolverError::Dimension(
+                "boundary states or bounds do not match the problem dimensions".into(),
+            ));
+        }
+        if x0.iter().chain(&xf).any(|v| !v.is_finite()) {
+            return Err(SolverError::Invalid("non-finite boundary state".into()));
+        }
+        if !(tlb > 0.0 && tub > tlb && tlb.is_finite()) {
+            return Err(SolverError::Invalid(format!(
+                "final-time bounds [{tlb}, {tub}] must satisfy 0 < lower < upper"
+            )));
+        }
+        if ulb
+            .iter()
+            .zip(&uub)
+            .any(|(l, u)| l.is_nan() || u.is_nan() || l > u)
+        {
+            return Err(SolverError::Invalid(
+                "control bounds: lower above upper".into(),
+            ));
+        }
+        let quad = match collocation {
+            Collocation::Gauss => legendre_gauss(nodes)?,
+            Collocation::Radau => legendre_gauss_radau(nodes)?,
+        };
+        let tau = quad.nodes.clone();
+        let mut support_tau = Vec::with_capacity(nodes + 1);
+        let mut supports = Vec::with_capacity(nodes + 1);
+        let mut node_support = Vec::with_capacity(nodes);
+        let mut u_col = Vec::with_capacity(nodes);
+        let mut col = 0;
+        match collocation {
+            Collocation::Gauss => {
+                support_tau.push(-1.0);
+                supports.push(Support::Initial);
+                for &t in &tau {
+                    support_tau.push(t);
+                    supports.push(Support::Free(col));
+                    node_support.push(supports.len() - 1);
+                    u_col.push(col + nx);
+                    col += nx + nu;
+                }
+            }
+            Collocation::Radau => {
+                for (k, &t) in tau.iter().enumerate() {
+                    support_tau.push(t);
+                    if k == 0 {
+                        supports.push(Support::Initial);
+                        u_col.push(col);
+                        col += nu;
+                    } else {
+                        supports.push(Support::Free(col));
+                        u_col.push(col + nx);
+                        col += nx + nu;
+                    }
+                    node_support.push(k);
+                }
+                support_tau.push(1.0);
+                supports.push(Support::Final);
+            }
+        }
+        let d = differentiation_matrix(&support_tau, &tau);
+        Ok(Self {
+            problem,
+            collocation,
+            nx,
+            nu,
+            tau,
+            weights: quad.weights,
+            support_tau,
+            supports,
+            d,
+            node_support,
+            u_col,
+            n: col + 1,
+            x0,
+            xf,
+        })
+    }
+
+    /// Number of collocation nodes.
+    pub fn nodes(&self) -> usize {
+        self.tau.len()
+    }
+
+    /// Collocation nodes on `[-1, 1]`.
+    pub fn tau(&self) -> &[f64] {
+        &self.tau
+    }
+
+    /// Column of `t_f`.
+    pub fn tf_col(&self) -> usize {
+        self.n - 1
+    }
+
+    fn x_col(&self, k: usize) -> Option<usize> {
+        match self.supports[self.node_support[k]] {
+            Support::Free(c) => Some(c),
+            _ => None,
+        }
+    }
+
+    fn support_state<'b>(&'b self, x: &'b [f64], s: usize) -> &'b [f64] {
+        match self.supports[s] {
+            Support::Initial => &self.x0,
+            Support::Final => &self.xf,
+            Support::Free(c) => &x[c..c + self.nx],
+        }
+    }
+
+    fn node_state<'b>(&'b self, x: &'b [f64], k: usize) -> &'b [f64] {
+        self.support_state(x, self.node_support[k])
+    }
+
+    fn node_control<'b>(&self, x: &'b [f64], k: usize) -> &'b [f64] {
+        &x[self.u_col[k]..self.u_col[k] + self.nu]
+    }
+
+    fn has_quadrature_rows(&self) -> bool {
+        self.collocation == Collocation::Gauss
+    }
+
+    fn rhs(&self, x: &[f64], k: usize) -> Vec<f64> {
+        let mut dx = vec![0.0; self.nx];
+        self.problem
+            .dynamics(self.node_state(x, k), self.node_control(x, k), &mut dx);
+        dx
+    }
+
+    fn derivs_n<const N: usize>(&self, x: &[f64]) -> Vec<NodeDerivs> {
+        let nz = self.nx + self.nu;
+        (0..self.nodes())
+            .map(|k| {
+                let z: Vec<DualSVec64<N>> = self
+                    .node_state(x, k)
+                    .iter()
+                    .chain(self.node_control(x, k))
+                    .enumerate()
+                    .map(|(i, &v)| {
+                        DualSVec64::<N>::new(v, Derivative::derivative_generic(Const::<N>, U1, i))
+                    })
+                    .collect();
+                let mut dx = vec![DualSVec64::<N>::from(0.0); self.nx];
+                self.problem.dynamics(&z[..self.nx], &z[self.nx..], &mut dx);
+                let mut jac = vec![0.0; self.nx * nz];
+                for (i, di) in dx.iter().enumerate() {
+                    let e = di.eps.unwrap_generic(Const::<N>, U1);
+                    jac[i * nz..(i + 1) * nz].copy_from_slice(&e.as_slice()[..nz]);
+                }
+                NodeDerivs {
+                    f: dx.iter().map(|v| v.re).collect(),
+                    jac,
+                }
+            })
+            .collect()
+    }
+
+    /// Gradient and Hessian of `s . f(x_k, u_k)` over `(x_k, u_k)`.
+    fn weighted_hessian_n<const N: usize>(
+        &self,
+        x: &[f64],
+        k: usize,
+        s: &[f64],
+    ) -> (Vec<f64>, Vec<f64>) {
+        let nz = self.nx + self.nu;
+        let z: Vec<Dual2SVec64<N>> = self
+            .node_state(x, k)
+            .iter()
+            .chain(self.node_control(x, k))
+            .enumerate()
+            .map(|(i, &v)| {
+                Dual2SVec64::<N>::new(
+                    v,
+                    Derivative::derivative_generic(U1, Const::<N>, i),
+                    Derivative::none(),
+                )
+            })
+            .collect();
+        let mut dx = vec![Dual2SVec64::<N>::from(0.0); self.nx];
+        self.problem.dynamics(&z[..self.nx], &z[self.nx..], &mut dx);
+        let mut phi = Dual2SVec64::<N>::from(0.0);
+        for (di, &si) in dx.iter().zip(s) {
+            phi += *di * si;
+        }
+        let g = phi.v1.unwrap_generic(U1, Const::<N>);
+        let h = phi.v2.unwrap_generic(Const::<N>, Const::<N>);
+        let grad = (0..nz).map(|i| g[i]).collect();
+        let mut hess = vec![0.0; nz * nz];
+        for r in 0..nz {
+            for c in 0..nz {
+                hess[r * nz + c] = h[(r, c)];
+            }
+        }
+        (grad, hess)
+    }
+
+    fn derivs(&self, x: &[f64]) -> Vec<NodeDerivs> {
+        dispatch!(self.nx + self.nu, self.derivs_n::<N>(x))
+    }
+
+    fn weighted_hessian(&self, x: &[f64], k: usize, s: &[f64]) -> (Vec<f64>, Vec<f64>) {
+        dispatch!(self.nx + self.nu, self.weighted_hessian_n::<N>(x, k, s))
+    }
+
+    /// Emit the Jacobian triplets in a fixed order (values from `nd`, `tf`, or zeros).
+    fn jacobian_entries(
+        &self,
+        nd: Option<(&[NodeDerivs], f64)>,
+        emit: &mut impl FnMut(usize, usize, f64),
+    ) {
+        let (nx, nu) = (self.nx, self.nu);
+        let nz = nx + nu;
+        let tfc = self.tf_col();
+        let tf = nd.map(|v| v.1).unwrap_or(0.0);
+        let val = |k: usize, i: usize, l: usize| nd.map(|v| v.0[k].jac[i * nz + l]).unwrap_or(0.0);
+        let fval = |k: usize, i: usize| nd.map(|v| v.0[k].f[i]).unwrap_or(0.0);
+        for k in 0..self.nodes() {
+            let xk = self.x_col(k);
+            let uk = self.u_col[k];
+            for i in 0..nx {
+                let row = k * nx + i;
+                for (s, sup) in self.supports.iter().enumerate() {
+                    if let Support::Free(c) = sup {
+                        emit(row, c + i, self.d[k][s]);
+                    }
+                }
+                if let Some(c) = xk {
+                    for l in 0..nx {
+                        emit(row, c + l, -0.5 * tf * val(k, i, l));
+                    }
+                }
+                for l in 0..nu {
+                    emit(row, uk + l, -0.5 * tf * val(k, i, nx + l));
+                }
+                emit(row, tfc, -0.5 * fval(k, i));
+            }
+        }
+        if self.has_quadrature_rows() {
+            let base = self.nodes() * nx;
+            for i in 0..nx {
+                let row = base + i;
+                let mut ft = 0.0;
+                for k in 0..self.nodes() {
+                    let w = self.weights[k];
+                    if let Some(c) = self.x_col(k) {
+                        for l in 0..nx {
+                            emit(row, c + l, 0.5 * tf * w * val(k, i, l));
+                        }
+                    }
+                    for l in 0..nu {
+                        emit(row, self.u_col[k] + l, 0.5 * tf * w * val(k, i, nx + l));
+                    }
+                    ft += w * fval(k, i);
+                }
+                emit(row, tfc, 0.5 * ft);
+            }
+        }
+    }
+
+    /// Node values of states and controls as a decision vector, from time functions
+    /// (`t in [0, tf]`); fixed boundary states are not variables.
+    pub fn initial_point(
+        &self,
+        tf: f64,
+        state: &dyn Fn(f64) -> Vec<f64>,
+        control: &dyn Fn(f64) -> Vec<f64>,
+    ) -> Vec<f64> {
+        let mut x = vec![0.0; self.n];
+        for k in 0..self.nodes() {
+            let t = 0.5 * (self.tau[k] + 1.0) * tf;
+            if let Some(c) = self.x_col(k) {
+                let s = state(t);
+                x[c..c + self.nx].copy_from_slice(&s[..self.nx]);
+            }
+            let u = control(t);
+            x[self.u_col[k]..self.u_col[k] + self.nu].copy_from_slice(&u[..self.nu]);
+        }
+        x[self.tf_col()] = tf;
+        x
+    }
+
+    /// The solution as node values and interpolants.
+    pub fn solution(&self, x: &[f64]) -> Trajectory {
+        let tf = x[self.tf_col()];
+        let time = |tau: f64| 0.5 * (tau + 1.0) * tf;
+        let support_states: Vec<Vec<f64>> = (0..self.supports.len())
+            .map(|s| self.support_state(x, s).to_vec())
+            .collect();
+        // the Gauss final state is the quadrature value; it is not on the state polynomial
+        let final_state = if self.has_quadrature_rows() {
+            let mut xf = self.x0.clone();
+            for k in 0..self.nodes() {
+                let f = self.rhs(x, k);
+                for i in 0..self.nx {
+                    xf[i] += 0.5 * tf * self.weights[k] * f[i];
+                }
+            }
+            xf
+        } else {
+            support_states.last().cloned().unwrap_or_default()
+        };
+        let (ulb, uub) = self.problem.control_bounds();
+        Trajectory {
+            collocation: self.collocation,
+            tf,
+            node_tau: self.tau.clone(),
+            node_t: self.tau.iter().map(|&t| time(t)).collect(),
+            node_states: (0..self.nodes())
+                .map(|k| self.node_state(x, k).to_vec())
+                .collect(),
+            node_controls: (0..self.nodes())
+                .map(|k| self.node_control(x, k).to_vec())
+                .collect(),
+            support_tau: self.support_tau.clone(),
+            support_states,
+            final_state,
+            control_lower: ulb,
+            control_upper: uub,
+        }
+    }
+}
+
+impl<P: OptimalControlProblem> SparseNlp for PseudospectralNlp<'_, P> {
+    fn dims(&self) -> NlpDims {
+        let quad = if self.has_quadrature_rows() {
+            self.nx
+        } else {
+            0
+        };
+        NlpDims {
+            n: self.n,
+            m_eq: self.nodes() * self.nx + quad,
+            m_in: 0,
+        }
+    }
+
+    fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        let (ulb, uub) = self.problem.control_bounds();
+        let (xlb, xub) = self.problem.state_bounds();
+        let (tlb, tub) = self.problem.final_time_bounds();
+        let mut lb = vec![f64::NEG_INFINITY; self.n];
+        let mut ub = vec![f64::INFINITY; self.n];
+        for k in 0..self.nodes() {
+            if let Some(c) = self.x_col(k) {
+                lb[c..c + self.nx].copy_from_slice(&xlb);
+                ub[c..c + self.nx].copy_from_slice(&xub);
+            }
+            let u = self.u_col[k];
+            lb[u..u + self.nu].copy_from_slice(&ulb);
+            ub[u..u + self.nu].copy_from_slice(&uub);
+        }
+        lb[self.tf_col()] = tlb;
+        ub[self.tf_col()] = tub;
+        (lb, ub)
+    }
+
+    fn eval(&mut self, x: &[f64], c_eq: &mut [f64], _c_in: &mut [f64]) -> Result<f64, SolverError> {
+        let nx = self.nx;
+        let tf = x[self.tf_col()];
+        let f: Vec<Vec<f64>> = (0..self.nodes()).map(|k| self.rhs(x, k)).collect();
+        for k in 0..self.nodes() {
+            for i in 0..nx {
+                let mut acc = -0.5 * tf * f[k][i];
+                for s in 0..self.supports.len() {
+                    acc += self.d[k][s] * self.support_state(x, s)[i];
+                }
+                c_eq[k * nx + i] = acc;
+            }
+        }
+        if self.has_quadrature_rows() {
+            let base = self.nodes() * nx;
+            for i in 0..nx {
+                let q: f64 = (0..self.nodes()).map(|k| self.weights[k] * f[k][i]).sum();
+                c_eq[base + i] = self.x0[i] + 0.5 * tf * q - self.xf[i];
+            }
+        }
+        Ok(tf)
+    }
+
+    fn gradient(&mut self, _x: &[f64], g: &mut [f64]) -> Result<(), SolverError> {
+        g.iter_mut().for_each(|v| *v = 0.0);
+        g[self.tf_col()] = 1.0;
+        Ok(())
+    }
+
+    fn jacobian_structure(&self) -> Vec<(usize, usize)> {
+        let mut e = Vec::new();
+        self.jacobian_entries(None, &mut |r, c, _| e.push((r, c)));
+        e
+    }
+
+    fn jacobian_values(&mut self, x: &[f64], values: &mut [f64]) -> Result<(), SolverError> {
+        let nd = self.derivs(x);
+        let mut k = 0;
+        self.jacobian_entries(Some((&nd, x[self.tf_col()])), &mut |_, _, v| {
+            values[k] = v;
+            k += 1;
+        });
+        Ok(())
+    }
+
+    fn hessian_blocks(&self) -> Vec<Vec<usize>> {
+        (0..self.nodes())
+            .map(|k| {
+                let mut b: Vec<usize> = match self.x_col(k) {
+                    Some(c) => (c..c + self.nx).collect(),
+                    None => Vec::new(),
+                };
+                b.extend(self.u_col[k]..self.u_col[k] + self.nu);
+                b.push(self.tf_col());
+                b
+            })
+            .collect()
+    }
+
+    fn hessian_values(
+        &mut self,
+        x: &[f64],
+        _sigma: f64,
+        y_eq: &[f64],
+        _y_in: &[f64],
+        values: &mut [f64],
+    ) -> Result<(), SolverError> {
+        // L = sigma t_f - y . c: the node terms are (t_f / 2) s_k . f(x_k, u_k) with
+        // s_k = y_k (defects) - w_k nu (quadrature rows).
+        let (nx, nu) = (self.nx, self.nu);
+        let nz = nx + nu;
+        let tf = x[self.tf_col()];
+        let mut off = 0;
+        for k in 0..self.nodes() {
+            let mut s: Vec<f64> = y_eq[k * nx..(k + 1) * nx].to_vec();
+            if self.has_quadrature_rows() {
+                let base = self.nodes() * nx;
+                for i in 0..nx {
+                    s[i] -= self.weights[k] * y_eq[base + i];
+                }
+            }
+            let (grad, hess) = self.weighted_hessian(x, k, &s);
+            // block variables: free part of z, then t_f
+            let zs: Vec<usize> = if self.x_col(k).is_some() {
+                (0..nz).collect()
+            } else {
+                (nx..nz).collect()
+            };
+            let nb = zs.len() + 1;
+            for (r, &zr) in zs.iter().enumerate() {
+                for (c, &zc) in zs.iter().enumerate() {
+                    values[off + r * nb + c] = 0.5 * tf * hess[zr * nz + zc];
+                }
+                values[off + r * nb + nb - 1] = 0.5 * grad[zr];
+                values[off + (nb - 1) * nb + r] = 0.5 * grad[zr];
+            }
+            values[off + nb * nb - 1] = 0.0;
+            off += nb * nb;
+        }
+        Ok(())
+    }
+}
+
+/// A transcribed solution: node values and the interpolants of the method.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Trajectory {
+    /// Collocation method.
+    pub collocation: Collocation,
+    /// Final time.
+    pub tf: f64,
+    /// Collocation nodes on `[-1, 1]`.
+    pub node_tau: Vec<f64>,
+    /// Node times.
+    pub node_t: Vec<f64>,
+    /// States at the nodes.
+    pub node_states: Vec<Vec<f64>>,
+    /// Controls at the nodes.
+    pub node_controls: Vec<Vec<f64>>,
+    /// Support points of the state polynomial on `[-1, 1]`.
+    pub support_tau: Vec<f64>,
+    /// States at the support points.
+    pub support_states: Vec<Vec<f64>>,
+    /// Final state (the Gauss quadrature value for [`Collocation::Gauss`]).
+    pub final_state: Vec<f64>,
+    /// Control lower bounds.
+    pub control_lower: Vec<f64>,
+    /// Control upper bounds.
+    pub control_upper: Vec<f64>,
+}
+
+fn lagrange(points: &[f64], values: &[Vec<f64>], t: f64) -> Vec<f64> {
+    let w = barycentric_weights(points);
+    let dim = values.first().map(|v| v.len()).unwrap_or(0);
+    if let Some(i) = points.iter().position(|&p| p == t) {
+        return values[i].clone();
+    }
+    let mut num = vec![0.0; dim];
+    let mut den = 0.0;
+    for (j, &p) in points.iter().enumerate() {
+        let a = w[j] / (t - p);
+        den += a;
+        for i in 0..dim {
+            num[i] += a * values[j][i];
+        }
+    }
+    num.iter().map(|v| v / den).collect()
+}
+
+impl Trajectory {
+    fn tau_of(&self, t: f64) -> f64 {
+        2.0 * t / self.tf - 1.0
+    }
+
+    /// State at time `t` from the method's state polynomial.
+    pub fn state(&self, t: f64) -> Vec<f64> {
+        lagrange(&self.support_tau, &self.support_states, self.tau_of(t))
+    }
+
+    /// Control at `t` from the global Lagrange polynomial through the node controls (the
+    /// method's own interpolant; it overshoots the bounds between nodes).
+    pub fn control_lagrange(&self, t: f64) -> Vec<f64> {
+        lagrange(&self.node_tau, &self.node_controls, self.tau_of(t))
+    }
+
+    /// Control at `t`, piecewise linear between the nodes (constant beyond the first and
+    /// last node) and clipped to the bounds: a bounded control for simulation.
+    pub fn control_linear(&self, t: f64) -> Vec<f64> {
+        let nt = &self.node_t;
+        let n = nt.len();
+        let u = if t <= nt[0] {
+            self.node_controls[0].clone()
+        } else if t >= nt[n - 1] {
+            self.node_controls[n - 1].clone()
+        } else {
+            let j = nt.partition_point(|&v| v <= t).clamp(1, n - 1);
+            let s = (t - nt[j - 1]) / (nt[j] - nt[j - 1]);
+            self.node_controls[j - 1]
+                .iter()
+                .zip(&self.node_controls[j])
+                .map(|(a, b)| a + s * (b - a))
+                .collect()
+        };
+        u.iter()
+            .enumerate()
+            .map(|(i, v)| v.clamp(self.control_lower[i], self.control_upper[i]))
+            .collect()
+    }
+}
+
+/// Result of [`Pseudospectral::solve`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PseudospectralSolution {
+    /// SQP status.
+    pub status: SqpStatus,
+    /// Final time.
+    pub tf: f64,
+    /// The solution (or the best iterate when not converged).
+    pub trajectory: Trajectory,
+    /// SQP iterations.
+    pub iterations: usize,
+    /// KKT residuals at the returned point.
+    pub kkt: KktResiduals,
+    /// NLP variables.
+    pub variables: usize,
+    /// NLP equality constraints.
+    pub constraints: usize,
+}
+
+/// The Gauss pseudospectral (or Radau) solver: transcription plus sparse SQP.
+#[derive(Debug, Clone)]
+pub struct Pseudospectral {
+    /// Collocation points.
+    pub collocation: Collocation,
+    /// Number of collocation nodes.
+    pub nodes: usize,
+    /// SQP settings.
+    pub sqp: SparseSqpSettings,
+}
+
+impl Pseudospectral {
+    /// Gauss pseudospectral method with `nodes` LG nodes and default SQP settings.
+    pub fn gauss(nodes: usize) -> Self {
+        Self {
+            collocation: Collocation::Gauss,
+            nodes,
+            sqp: SparseSqpSettings::default(),
+        }
+    }
+
+    /// Radau variant with `nodes` LGR nodes.
+    pub fn radau(nodes: usize) -> Self {
+        Self {
+            collocation: Collocation::Radau,
+            nodes,
+            sqp: SparseSqpSettings::default(),
+        }
+    }
+
+    /// Solve from an initial guess given as time functions on `[0, tf]`.
+    pub fn solve<P: OptimalControlProblem>(
+        &self,
+        problem: &P,
+        tf: f64,
+        state: &dyn Fn(f64) -> Vec<f64>,
+        control: &dyn Fn(f64) -> Vec<f64>,
+        observer: Option<&mut dyn Observer>,
+    ) -> Result<PseudospectralSolution, SolverError> {
+        let mut nlp = PseudospectralNlp::new(problem, self.collocation, self.nodes)?;
+        let x0 = nlp.initial_point(tf, state, control);
+        if x0.iter().any(|v| !v.is_finite()) {
+            return Err(SolverError::NotFinite("initial guess"));
+        }
+        let dims = nlp.dims();
+        let r = SparseSqp::new(self.sqp.clone()).solve(&mut nlp, &x0, observer);
+        Ok(PseudospectralSolution {
+            status: r.status,
+            tf: r.x[nlp.tf_col()],
+            trajectory: nlp.solution(&r.x),
+            iterations: r.iterations,
+            kkt: r.kkt,
+            variables: dims.n,
+            constraints: dims.m_eq,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use flatness_core::Scalar;
+
+    /// Double integrator `x'' = u`, `|u| <= 1`, rest to rest over distance 1: `t_f = 2`.
+    struct DoubleIntegrator;
+    impl OptimalControlProblem for DoubleIntegrator {
+        fn state_dim(&self) -> usize {
+            2
+        }
+        fn control_dim(&self) -> usize {
+            1
+        }
+        fn dynamics<T: Scalar>(&self, x: &[T], u: &[T], dx: &mut [T]) {
+            dx[0] = x[1];
+            dx[1] = u[0];
+        }
+        fn control_bounds(&self) -> (Vec<f64>, Vec<f64>) {
+            (vec![-1.0], vec![1.0])
+        }
+        fn initial_state(&self) -> Vec<f64> {
+            vec![0.0, 0.0]
+        }
+        fn final_state(&self) -> Vec<f64> {
+            vec![1.0, 0.0]
+        }
+        fn final_time_bounds(&self) -> (f64, f64) {
+            (0.1, 10.0)
+        }
+    }
+
+    #[test]
+    fn jacobian_matches_finite_differences() {
+        for col in [Collocation::Gauss, Collocation::Radau] {
+            let p = DoubleIntegrator;
+            let mut nlp = PseudospectralNlp::new(&p, col, 6).unwrap();
+            let x: Vec<f64> = (0..nlp.n).map(|i| 0.3 + 0.1 * (i as f64).sin()).collect();
+            let d = nlp.dims();
+            let st = nlp.jacobian_structure();
+            let mut v = vec![0.0; st.len()];
+            nlp.jacobian_values(&x, &mut v).unwrap();
+            let mut dense = vec![vec![0.0; d.n]; d.m_eq];
+            for (&(r, c), &val) in st.iter().zip(&v) {
+                dense[r][c] += val;
+            }
+            let h = 1e-6;
+            for c in 0..d.n {
+                let (mut xp, mut xm) = (x.clone(), x.clone());
+                xp[c] += h;
+                xm[c] -= h;
+                let (mut cp, mut cm) = (vec![0.0; d.m_eq], vec![0.0; d.m_eq]);
+                nlp.eval(&xp, &mut cp, &mut []).unwrap();
+                nlp.eval(&xm, &mut cm, &mut []).unwrap();
+                for r in 0..d.m_eq {
+                    let fd = (cp[r] - cm[r]) / (2.0 * h);
+                    assert!(
+                        (fd - dense[r][c]).abs() < 1e-6 * (1.0 + fd.abs()),
+                        "{col:?} ({r},{c})"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn double_integrator_is_bang_bang_in_two_seconds() {
+        for col in [Collocation::Gauss, Collocation::Radau] {
+            let ps = Pseudospectral {
+                collocation: col,
+                nodes: 30,
+                sqp: SparseSqpSettings::default(),
+            };
+            let s = ps
+                .solve(
+                    &DoubleIntegrator,
+                    3.0,
+                    &|t| vec![t / 3.0, 1.0 / 3.0],
+                    &|_| vec![0.0],
+                    None,
+                )
+                .unwrap();
+            assert!(s.status.is_converged(), "{col:?}: {:?}", s.status);
+            // a switch between nodes costs O(1/N^2) in t_f
+            assert!((s.tf - 2.0).abs() < 3e-3, "{col:?}: tf = {}", s.tf);
+            assert!(s.iterations < 60, "{col:?}: {} iterations", s.iterations);
+            let tr = &s.trajectory;
+            // bang-bang: +1 before t = 1, -1 after (away from the switch)
+            for (t, u) in tr.node_t.iter().zip(&tr.node_controls) {
+                if *t < 0.8 {
+                    assert!((u[0] - 1.0).abs() < 1e-6, "u({t}) = {}", u[0]);
+                }
+                if *t > 1.2 {
+                    assert!((u[0] + 1.0).abs() < 1e-6, "u({t}) = {}", u[0]);
+                }
+            }
+        }
+    }
+}

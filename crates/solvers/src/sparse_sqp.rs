@@ -1,0 +1,705 @@
+//! A line-search SQP method for large sparse NLPs (direct transcriptions), with Clarabel's
+//! sparse interior point solving the QP subproblems.
+//!
+//! The problem gives its Lagrangian Hessian as a sum of small dense *element* blocks
+//! (one per collocation node, say), `H = sum_b E_b H_b E_b'`. Each block is projected on
+//! the positive semidefinite cone (eigenvalues clamped at zero) before it is scattered, so
+//! the assembled QP Hessian is PSD by construction and Clarabel accepts it; a proximal
+//! term `rho I` (adapted from the line search, like a Levenberg-Marquardt parameter) keeps
+//! early steps short where the model is poor and vanishes near the solution. Steps are
+//! accepted by backtracking on the l1 merit function, with one second-order correction
+//! when the full step is rejected (the Maratos effect).
+use crate::clarabel_qp::solve_csc;
+use crate::nlp::NlpDims;
+use crate::sparse::{add_transpose_times, CscPattern};
+use crate::sqp::{Iteration, KktResiduals, Observer, SqpResult, SqpStatus};
+use crate::SolverError;
+use clarabel::algebra::CscMatrix;
+use nalgebra::{DMatrix, SymmetricEigen};
+use serde::{Deserialize, Serialize};
+
+/// `min f(x)` subject to `c_eq(x) = 0`, `c_in(x) >= 0`, `lb <= x <= ub`, with a sparse
+/// Jacobian and an element-block Lagrangian Hessian.
+pub trait SparseNlp {
+    /// Problem sizes.
+    fn dims(&self) -> NlpDims;
+    /// Variable bounds (`-inf`/`inf` for none).
+    fn bounds(&self) -> (Vec<f64>, Vec<f64>);
+    /// Objective and all constraint values at `x`.
+    fn eval(&mut self, x: &[f64], c_eq: &mut [f64], c_in: &mut [f64]) -> Result<f64, SolverError>;
+    /// Objective gradient.
+    fn gradient(&mut self, x: &[f64], g: &mut [f64]) -> Result<(), SolverError>;
+    /// Structural nonzeros `(row, col)` of the constraint Jacobian: rows `0..m_eq` are the
+    /// equalities, rows `m_eq..m_eq + m_in` the inequalities. Duplicates are summed.
+    fn jacobian_structure(&self) -> Vec<(usize, usize)>;
+    /// Jacobian values in the order of [`SparseNlp::jacobian_structure`].
+    fn jacobian_values(&mut self, x: &[f64], values: &mut [f64]) -> Result<(), SolverError>;
+    /// Variable indices of each Hessian element block (no index twice in one block).
+    fn hessian_blocks(&self) -> Vec<Vec<usize>>;
+    /// The element blocks of the Lagrangian Hessian
+    /// `sigma grad^2 f - sum y_eq grad^2 c_eq - sum y_in grad^2 c_in`, each dense and
+    /// row-major, concatenated in the order of [`SparseNlp::hessian_blocks`].
+    fn hessian_values(
+        &mut self,
+        x: &[f64],
+        sigma: f64,
+        y_eq: &[f64],
+        y_in: &[f64],
+        values: &mut [f64],
+    ) -> Result<(), SolverError>;
+}
+
+/// Settings of [`SparseSqp`] (builder-style setters).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SparseSqpSettings {
+    /// Iteration limit.
+    pub max_iter: usize,
+    /// Stationarity and complementarity tolerance (scaled like IPOPT's by the multipliers).
+    pub tol: f64,
+    /// Feasibility tolerance (largest constraint violation).
+    pub feas_tol: f64,
+    /// Armijo constant.
+    pub armijo: f64,
+    /// Largest number of backtracking steps.
+    pub max_backtracks: usize,
+    /// Initial proximal weight `rho`.
+    pub prox: f64,
+    /// Smallest proximal weight.
+    pub prox_min: f64,
+    /// Try a second-order correction when the full step is rejected.
+    pub second_order_correction: bool,
+    /// Interior-point iteration cap of each QP (Clarabel's default when `None`).
+    pub qp_max_iter: Option<u32>,
+    /// Acceptable stop: iterations over which the objective must not move (0: never).
+    pub acceptable_window: usize,
+    /// Acceptable stop: largest relative objective change over the window.
+    pub acceptable_change: f64,
+    /// Acceptable stop: largest scaled stationarity.
+    pub acceptable_tol: f64,
+}
+
+impl Default for SparseSqpSettings {
+    fn default() -> Self {
+        Self {
+            max_iter: 300,
+            tol: 1e-8,
+            feas_tol: 1e-9,
+            armijo: 1e-4,
+            max_backtracks: 30,
+            prox: 1.0,
+            prox_min: 1e-10,
+            second_order_correction: true,
+            qp_max_iter: None,
+            acceptable_window: 5,
+            acceptable_change: 1e-8,
+            acceptable_tol: 1e-3,
+        }
+    }
+}
+
+impl SparseSqpSettings {
+    /// Set the iteration limit.
+    pub fn max_iter(mut self, v: usize) -> Self {
+        self.max_iter = v;
+        self
+    }
+    /// Set the stationarity tolerance.
+    pub fn tol(mut self, v: f64) -> Self {
+        self.tol = v;
+        self
+    }
+    /// Set the feasibility tolerance.
+    pub fn feas_tol(mut self, v: f64) -> Self {
+        self.feas_tol = v;
+        self
+    }
+    /// Set the initial proximal weight.
+    pub fn prox(mut self, v: f64) -> Self {
+        self.prox = v;
+        self
+    }
+}
+
+/// The sparse SQP solver.
+#[derive(Debug, Clone, Default)]
+pub struct SparseSqp {
+    /// Settings.
+    pub settings: SparseSqpSettings,
+}
+
+/// The QP data that stay fixed over a solve: patterns and bound rows.
+struct Structure {
+    dims: NlpDims,
+    lb: Vec<f64>,
+    ub: Vec<f64>,
+    jac: CscPattern,
+    n_jac: usize,
+    blocks: Vec<Vec<usize>>,
+    /// Source (into the concatenated block values) of each upper-triangle triplet.
+    hess: CscPattern,
+    hess_src: Vec<usize>,
+    /// Constraint matrix of the QP: equalities, `-J_in`, bound rows.
+    a: CscPattern,
+    /// Bound rows: `(variable, +1 for upper / -1 for lower)`.
+    bound_rows: Vec<(usize, f64)>,
+}
+
+impl Structure {
+    fn new<P: SparseNlp>(p: &P) -> Result<Self, SolverError> {
+        let dims = p.dims();
+        let (n, m) = (dims.n, dims.m_eq + dims.m_in);
+        let (lb, ub) = p.bounds();
+        if lb.len() != n || ub.len() != n {
+            return Err(SolverError::Dimension(format!(
+                "bounds have {} / {} entries for {n} variables",
+                lb.len(),
+                ub.len()
+            )));
+        }
+        if lb
+            .iter()
+            .zip(&ub)
+            .any(|(l, u)| l > u || l.is_nan() || u.is_nan())
+        {
+            return Err(SolverError::Invalid(
+                "a lower bound exceeds its upper bound".into(),
+            ));
+        }
+        let entries = p.jacobian_structure();
+        if entries.iter().any(|&(r, c)| r >= m || c >= n) {
+            return Err(SolverError::Dimension(
+                "Jacobian structure entry out of range".into(),
+            ));
+        }
+        let jac = CscPattern::new(m, n, &entries);
+        let blocks = p.hessian_blocks();
+        let mut h_entries = Vec::new();
+        let mut hess_src = Vec::new();
+        let mut off = 0;
+        for b in &blocks {
+            let nb = b.len();
+            if b.iter().any(|&i| i >= n) {
+                return Err(SolverError::Dimension(
+                    "Hessian block index out of range".into(),
+                ));
+            }
+            for r in 0..nb {
+                for c in 0..nb {
+                    if b[r] <= b[c] {
+                        h_entries.push((b[r], b[c]));
+                        hess_src.push(off + r * nb + c);
+                    }
+                }
+            }
+            off += nb * nb;
+        }
+        for i in 0..n {
+            h_entries.push((i, i));
+        }
+        let hess = CscPattern::new(n, n, &h_entries);
+        let mut bound_rows = Vec::new();
+        for i in 0..n {
+            if ub[i].is_finite() {
+                bound_rows.push((i, 1.0));
+            }
+            if lb[i].is_finite() {
+                bound_rows.push((i, -1.0));
+            }
+        }
+        let mut a_entries = entries.clone();
+        for (k, &(i, _)) in bound_rows.iter().enumerate() {
+            a_entries.push((m + k, i));
+        }
+        let a = CscPattern::new(m + bound_rows.len(), n, &a_entries);
+        Ok(Self {
+            dims,
+            lb,
+            ub,
+            jac,
+            n_jac: entries.len(),
+            blocks,
+            hess,
+            hess_src,
+            a,
+            bound_rows,
+        })
+    }
+
+    fn block_len(&self) -> usize {
+        self.blocks.iter().map(|b| b.len() * b.len()).sum()
+    }
+
+    /// The PSD QP Hessian: clamped blocks plus `rho I`.
+    fn hessian(&self, values: &[f64], rho: f64) -> CscMatrix<f64> {
+        let mut clamped = vec![0.0; values.len()];
+        let mut off = 0;
+        for b in &self.blocks {
+            let nb = b.len();
+            let h = DMatrix::from_fn(nb, nb, |r, c| {
+                0.5 * (values[off + r * nb + c] + values[off + c * nb + r])
+            });
+            let e = SymmetricEigen::new(h);
+            let mut d = e.eigenvalues.clone();
+            d.iter_mut().for_each(|v| *v = v.max(0.0));
+            let psd = &e.eigenvectors * DMatrix::from_diagonal(&d) * e.eigenvectors.transpose();
+            for r in 0..nb {
+                for c in 0..nb {
+                    clamped[off + r * nb + c] = psd[(r, c)];
+                }
+            }
+            off += nb * nb;
+        }
+        let n = self.dims.n;
+        let mut v = Vec::with_capacity(self.hess_src.len() + n);
+        v.extend(self.hess_src.iter().map(|&s| clamped[s]));
+        v.extend(std::iter::repeat_n(rho, n));
+        self.hess.matrix(&v)
+    }
+}
+
+/// Evaluated point.
+#[derive(Clone)]
+struct Point {
+    x: Vec<f64>,
+    f: f64,
+    c_eq: Vec<f64>,
+    c_in: Vec<f64>,
+}
+
+impl Point {
+    fn viol1(&self) -> f64 {
+        self.c_eq.iter().map(|v| v.abs()).sum::<f64>()
+            + self.c_in.iter().map(|v| (-v).max(0.0)).sum::<f64>()
+    }
+    fn viol_inf(&self) -> f64 {
+        self.c_eq
+            .iter()
+            .map(|v| v.abs())
+            .chain(self.c_in.iter().map(|v| (-v).max(0.0)))
+            .fold(0.0, f64::max)
+    }
+}
+
+fn evaluate<P: SparseNlp>(p: &mut P, x: Vec<f64>, d: NlpDims) -> Result<Point, SolverError> {
+    let mut c_eq = vec![0.0; d.m_eq];
+    let mut c_in = vec![0.0; d.m_in];
+    let f = p.eval(&x, &mut c_eq, &mut c_in)?;
+    if !f.is_finite() || c_eq.iter().chain(&c_in).any(|v| !v.is_finite()) {
+        return Err(SolverError::NotFinite("objective or constraints"));
+    }
+    Ok(Point { x, f, c_eq, c_in })
+}
+
+impl SparseSqp {
+    /// A solver with the given settings.
+    pub fn new(settings: SparseSqpSettings) -> Self {
+        Self { settings }
+    }
+
+    /// Solve from `x0` (projected on the bounds). Never panics on bad problems: failures
+    /// come back as a status with the best iterate seen.
+    pub fn solve<P: SparseNlp>(
+        &self,
+        p: &mut P,
+        x0: &[f64],
+        mut observer: Option<&mut dyn Observer>,
+    ) -> SqpResult {
+        let s = &self.settings;
+        let structure = match Structure::new(p) {
+            Ok(v) => v,
+            Err(e) => return failed(x0, SqpStatus::EvaluationError(e.to_string())),
+        };
+        let d = structure.dims;
+        if x0.len() != d.n {
+            return failed(
+                x0,
+                SqpStatus::EvaluationError(format!(
+                    "starting point has {} entries for {} variables",
+                    x0.len(),
+                    d.n
+                )),
+            );
+        }
+        let (n, me, mi) = (d.n, d.m_eq, d.m_in);
+        let m = me + mi;
+        let jac_rows: Vec<usize> = p.jacobian_structure().iter().map(|e| e.0).collect();
+        let x: Vec<f64> = (0..n)
+            .map(|i| x0[i].clamp(structure.lb[i], structure.ub[i]))
+            .collect();
+        let mut pt = match evaluate(p, x, d) {
+            Ok(v) => v,
+            Err(e) => return failed(x0, SqpStatus::EvaluationError(e.to_string())),
+        };
+        let mut evaluations = 1;
+        let mut jacobians = 0;
+        let mut y = vec![0.0; m];
+        let mut rho = s.prox;
+        let mut stalled = 0usize;
+        let mut history: Vec<f64> = Vec::new();
+        let mut mu = 1e-6f64;
+        let mut best = pt.clone();
+        let mut best_kkt = KktResiduals::default();
+        let mut kkt = KktResiduals::default();
+        let mut g = vec![0.0; n];
+        let mut jv = vec![0.0; structure.n_jac];
+        let mut hv = vec![0.0; structure.block_len()];
+        let better = |a: &Point, b: &Point, tol: f64| -> bool {
+            let (va, vb) = (a.viol_inf(), b.viol_inf());
+            if va <= tol && vb <= tol {
+                a.f < b.f
+            } else {
+                va < vb
+            }
+        };
+        let finish = |status: SqpStatus,
+                      pt: &Point,
+                      kkt: KktResiduals,
+                      y: &[f64],
+                      it: usize,
+                      ev: usize,
+                      jc: usize| SqpResult {
+            status,
+            x: pt.x.clone(),
+            f: pt.f,
+            kkt,
+            y_eq: y[..me].to_vec(),
+            y_in: y[me..].to_vec(),
+            iterations: it,
+            evaluations: ev,
+            jacobians: jc,
+            hessian: Vec::new(),
+        };
+        for k in 0..s.max_iter {
+            // derivatives at the iterate
+            let derivs = p
+                .gradient(&pt.x, &mut g)
+                .and_then(|_| p.jacobian_values(&pt.x, &mut jv))
+                .and_then(|_| p.hessian_values(&pt.x, 1.0, &y[..me], &y[me..], &mut hv));
+            jacobians += 1;
+            if let Err(e) = derivs {
+                return finish(
+                    SqpStatus::EvaluationError(e.to_string()),
+                    &best,
+                    best_kkt,
+                    &y,
+                    k,
+                    evaluations,
+                    jacobians,
+                );
+            }
+            if g.iter().chain(&jv).chain(&hv).any(|v| !v.is_finite()) {
+                return finish(
+                    SqpStatus::EvaluationError("non-finite derivatives".into()),
+                    &best,
+                    best_kkt,
+                    &y,
+                    k,
+                    evaluations,
+                    jacobians,
+                );
+            }
+            let mut av = Vec::with_capacity(jv.len() + structure.bound_rows.len());
+            for (i, &v) in jv.iter().enumerate() {
+                av.push(if jac_rows[i] >= me { -v } else { v });
+            }
+            av.extend(structure.bound_rows.iter().map(|&(_, sg)| sg));
+            let amat = structure.a.matrix(&av);
+            let rhs = |pt: &Point, shift: Option<&[f64]>| -> Vec<f64> {
+                let mut b = Vec::with_capacity(amat.m);
+                b.extend(pt.c_eq.iter().map(|v| -v));
+                b.extend(pt.c_in.iter().copied());
+                if let Some(jd) = shift {
+                    for (i, bi) in b.iter_mut().enumerate() {
+                        // SOC: linearise at x with c(x + d) - J d
+                        *bi += if i < me { jd[i] } else { -jd[i] };
+                    }
+                }
+                for &(i, sg) in &structure.bound_rows {
+                    b.push(if sg > 0.0 {
+                        structure.ub[i] - pt.x[i]
+                    } else {
+                        pt.x[i] - structure.lb[i]
+                    });
+                }
+                b
+            };
+            // A QP the interior point cannot finish (nearly an LP when rho is tiny) is
+            // retried with a stronger proximal term.
+            let mut attempt = 0;
+            let (hmat, sol) = loop {
+                let hmat = structure.hessian(&hv, rho);
+                match solve_csc(&hmat, &g, &amat, &rhs(&pt, None), me, s.qp_max_iter) {
+                    Ok(v) => break (hmat, v),
+                    Err(SolverError::QpInfeasible) => {
+                        return finish(
+                            SqpStatus::Infeasible,
+                            &best,
+                            best_kkt,
+                            &y,
+                            k,
+                            evaluations,
+                            jacobians,
+                        )
+                    }
+                    Err(e) => {
+                        attempt += 1;
+                        if attempt > 4 {
+                            return finish(
+                                SqpStatus::QpFailure(e.to_string()),
+                                &best,
+                                best_kkt,
+                                &y,
+                                k,
+                                evaluations,
+                                jacobians,
+                            );
+                        }
+                        rho = (rho * 100.0).max(1e-4);
+                    }
+                }
+            };
+            let dvec = sol.x;
+            let y_new = sol
+                .y_eq
+                .iter()
+                .chain(&sol.y_in[..mi])
+                .copied()
+                .collect::<Vec<_>>();
+            let z_new = sol.y_in[mi..].to_vec();
+            // KKT residuals at x with the QP multipliers
+            let jmat = structure.jac.matrix(&jv);
+            let mut r = g.clone();
+            let neg_y: Vec<f64> = y_new.iter().map(|v| -v).collect();
+            add_transpose_times(&jmat, &neg_y, &mut r);
+            let mut comp = 0.0f64;
+            for (kr, &(i, sg)) in structure.bound_rows.iter().enumerate() {
+                // bound multiplier enters grad L as +z (upper) or -z (lower)
+                r[i] += sg * z_new[kr];
+                let slack = if sg > 0.0 {
+                    structure.ub[i] - pt.x[i]
+                } else {
+                    pt.x[i] - structure.lb[i]
+                };
+                comp = comp.max((z_new[kr] * slack).abs());
+            }
+            for (i, &c) in pt.c_in.iter().enumerate() {
+                comp = comp.max((y_new[me + i] * c).abs());
+            }
+            let stationarity = r.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            let mult_sum: f64 =
+                y_new.iter().chain(&z_new).map(|v| v.abs()).sum::<f64>() / ((m + n) as f64);
+            let sd = mult_sum.max(100.0) / 100.0;
+            kkt = KktResiduals {
+                stationarity: stationarity / sd,
+                feasibility: pt.viol_inf(),
+                complementarity: comp / sd,
+            };
+            let step = dvec.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            let xnorm = pt.x.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            if better(&pt, &best, s.feas_tol) || k == 0 {
+                best = pt.clone();
+                best_kkt = kkt;
+            }
+            let converged = kkt.feasibility <= s.feas_tol
+                && ((kkt.stationarity <= s.tol && kkt.complementarity <= s.tol)
+                    || step <= 1e-13 * (1.0 + xnorm));
+            // IPOPT's "acceptable" level: feasible, nearly stationary, and the objective
+            // no longer moving (degenerate problems, e.g. singular arcs, converge only
+            // linearly); reported as its own status.
+            history.push(pt.f);
+            let window = s.acceptable_window;
+            let stagnant = window > 0
+                && history.len() > window
+                && (history[history.len() - 1 - window] - pt.f).abs()
+                    <= s.acceptable_change * (1.0 + pt.f.abs());
+            if !converged
+                && stagnant
+                && kkt.feasibility <= s.feas_tol
+                && kkt.stationarity <= s.acceptable_tol
+            {
+                return finish(
+                    SqpStatus::Acceptable,
+                    &pt,
+                    kkt,
+                    &y_new,
+                    k,
+                    evaluations,
+                    jacobians,
+                );
+            }
+            if converged {
+                if let Some(o) = observer.as_deref_mut() {
+                    o.observe(&Iteration {
+                        k,
+                        f: pt.f,
+                        kkt,
+                        alpha: 0.0,
+                        step,
+                        working: 0,
+                        elastic: false,
+                    });
+                }
+                return finish(
+                    SqpStatus::Converged,
+                    &pt,
+                    kkt,
+                    &y_new,
+                    k,
+                    evaluations,
+                    jacobians,
+                );
+            }
+            // penalty and directional derivative of the l1 merit function
+            // Nocedal & Wright (18.36): the smallest penalty for which d is a descent
+            // direction with margin, mu >= (g'd + d'Pd/2) / ((1 - 0.5) |c|_1); recomputed
+            // each iteration (not only increased) so early multiplier spikes do not
+            // freeze the steps.
+            let gd: f64 = g.iter().zip(&dvec).map(|(a, b)| a * b).sum();
+            let mut pd = vec![0.0; n];
+            crate::sparse::add_times(&hmat, &dvec, &mut pd);
+            // hmat stores the upper triangle: add the strictly lower part
+            let diag_free: f64 = (0..n)
+                .map(|j| {
+                    (hmat.colptr[j]..hmat.colptr[j + 1])
+                        .filter(|&k| hmat.rowval[k] != j)
+                        .map(|k| hmat.nzval[k] * dvec[hmat.rowval[k]] * dvec[j])
+                        .sum::<f64>()
+                })
+                .sum();
+            let dpd = pd.iter().zip(&dvec).map(|(a, b)| a * b).sum::<f64>() + diag_free;
+            let v1 = pt.viol1();
+            if v1 > 0.0 {
+                let need = (gd + 0.5 * dpd.max(0.0)) / (0.5 * v1);
+                mu = need.max(1e-6).max(if need > mu { need } else { 0.5 * mu });
+                mu = mu.max(need * 1.01);
+            }
+            let phi0 = pt.f + mu * pt.viol1();
+            let dphi = gd - mu * pt.viol1();
+            let mut alpha = 1.0;
+            let mut accepted: Option<Point> = None;
+            for bt in 0..s.max_backtracks {
+                let xt: Vec<f64> = (0..n)
+                    .map(|i| (pt.x[i] + alpha * dvec[i]).clamp(structure.lb[i], structure.ub[i]))
+                    .collect();
+                evaluations += 1;
+                if let Ok(trial) = evaluate(p, xt, d) {
+                    let phi = trial.f + mu * trial.viol1();
+                    if phi <= phi0 + s.armijo * alpha * dphi.min(0.0) {
+                        accepted = Some(trial);
+                        break;
+                    }
+                    if bt == 0 && s.second_order_correction && m > 0 {
+                        // correction: same QP, constraints linearised with c(x + d) - J d
+                        let mut jd = vec![0.0; m];
+                        crate::sparse::add_times(&jmat, &dvec, &mut jd);
+                        let shifted = Point {
+                            x: pt.x.clone(),
+                            f: pt.f,
+                            c_eq: trial.c_eq.clone(),
+                            c_in: trial.c_in.clone(),
+                        };
+                        let b = rhs(&shifted, Some(&jd));
+                        if let Ok(soc) = solve_csc(&hmat, &g, &amat, &b, me, s.qp_max_iter) {
+                            let xs: Vec<f64> = (0..n)
+                                .map(|i| {
+                                    (pt.x[i] + soc.x[i]).clamp(structure.lb[i], structure.ub[i])
+                                })
+                                .collect();
+                            evaluations += 1;
+                            if let Ok(ts) = evaluate(p, xs, d) {
+                                let phis = ts.f + mu * ts.viol1();
+                                if phis <= phi0 + s.armijo * dphi.min(0.0) {
+                                    accepted = Some(ts);
+                                    break;
+                                }
+                            }
+                        }
+                    }
+                }
+                alpha *= 0.5;
+            }
+            if let Some(o) = observer.as_deref_mut() {
+                o.observe(&Iteration {
+                    k,
+                    f: pt.f,
+                    kkt,
+                    alpha: if accepted.is_some() { alpha } else { 0.0 },
+                    step,
+                    working: 0,
+                    elastic: false,
+                });
+            }
+            if accepted.is_some() && alpha >= 1e-3 {
+                stalled = 0;
+            } else {
+                stalled += 1;
+            }
+            if stalled > 10 {
+                return finish(
+                    SqpStatus::LineSearchFailure,
+                    &best,
+                    best_kkt,
+                    &y,
+                    k + 1,
+                    evaluations,
+                    jacobians,
+                );
+            }
+            match accepted {
+                Some(t) => {
+                    pt = t;
+                    y = y_new;
+                    rho = if alpha >= 1.0 {
+                        (rho * 0.1).max(s.prox_min)
+                    } else if alpha < 0.25 {
+                        (rho * 10.0).min(1e8)
+                    } else {
+                        rho
+                    };
+                }
+                None => {
+                    if rho >= 1e8 {
+                        return finish(
+                            SqpStatus::LineSearchFailure,
+                            &best,
+                            best_kkt,
+                            &y,
+                            k + 1,
+                            evaluations,
+                            jacobians,
+                        );
+                    }
+                    rho = (rho * 100.0).min(1e8);
+                }
+            }
+        }
+        if better(&pt, &best, s.feas_tol) {
+            best = pt;
+            best_kkt = kkt;
+        }
+        finish(
+            SqpStatus::MaxIterations,
+            &best,
+            best_kkt,
+            &y,
+            s.max_iter,
+            evaluations,
+            jacobians,
+        )
+    }
+}
+
+fn failed(x0: &[f64], status: SqpStatus) -> SqpResult {
+    SqpResult {
+        status,
+        x: x0.to_vec(),
+        f: f64::NAN,
+        kkt: KktResiduals::default(),
+        y_eq: Vec::new(),
+        y_in: Vec::new(),
+        iterations: 0,
+        evaluations: 0,
+        jacobians: 0,
+        hessian: Vec::new(),
+    }
+}
