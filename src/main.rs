@@ -28,13 +28,14 @@ enum Command {
         /// Write a JSON summary.
         #[arg(long)]
         json: Option<PathBuf>,
-        /// Sample the trajectory at M equally spaced tau instead of the evaluation points.
+        /// Sample the trajectory at M equally spaced tau instead of the evaluation points
+        /// (pseudospectral: M equally spaced times instead of the nodes).
         #[arg(long)]
         samples: Option<usize>,
         /// Repeat the solve N times and report the median time.
         #[arg(long, default_value_t = 1)]
         repeat: usize,
-        /// Print nothing but errors.
+        /// Print nothing but errors (no pseudospectral progress on stderr either).
         #[arg(long)]
         quiet: bool,
     },
@@ -83,7 +84,7 @@ fn solve_cmd(
         eprintln!("error: --samples needs at least 2");
         return Err(ExitCode::from(2));
     }
-    let out = match run(&spec, samples, repeat) {
+    let out = match run(&spec, samples, repeat, !quiet) {
         Ok(o) => o,
         Err(RunError::Spec(e)) => {
             eprintln!("error: {e}");

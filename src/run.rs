@@ -1,9 +1,11 @@
 //! Running a spec: the planners behind `idvd solve`, timed, with a JSON-ready summary.
 use crate::spec::{MethodName, Spec, SpecError};
 use attitude::slew::{solve, SlewSolution};
+use attitude::time_optimal::{self, Guess, ReferenceSolution, Verification};
 use attitude::EigenaxisSlew;
 use flatness_core::{SpeedLaw, Trajectory};
 use serde::Serialize;
+use solvers::Iteration;
 use std::time::Instant;
 
 /// Why a run failed: a bad spec (exit code 2) or a solver that did not converge (1).
@@ -67,6 +69,18 @@ pub struct Summary {
     pub decision: Vec<f64>,
     /// Evaluation points actually used (the continuous mode adds some).
     pub evaluation_points: usize,
+    /// Pseudospectral: collocation nodes.
+    pub nodes: Option<usize>,
+    /// Pseudospectral: `"gauss"` or `"radau"`.
+    pub collocation: Option<String>,
+    /// Pseudospectral: the initial guess.
+    pub start: Option<String>,
+    /// Pseudospectral: `t_f` of the IDVD warm start.
+    pub warm_start_tf: Option<f64>,
+    /// Pseudospectral: time of the IDVD warm start (not in `solve_time_s`).
+    pub warm_start_time_s: Option<f64>,
+    /// Pseudospectral: overshoot of the Lagrange controls and forward-integration errors.
+    pub verification: Option<Verification>,
 }
 
 /// The result of a run: summary and the trajectory to write.
@@ -95,7 +109,12 @@ pub fn median(v: &[f64]) -> f64 {
 
 /// Solve a spec `repeat` times (median time), sampling `samples` points (or the
 /// evaluation points when `None`).
-pub fn run(spec: &Spec, samples: Option<usize>, repeat: usize) -> Result<Outcome, RunError> {
+pub fn run(
+    spec: &Spec,
+    samples: Option<usize>,
+    repeat: usize,
+    progress: bool,
+) -> Result<Outcome, RunError> {
     let m = spec.maneuver().map_err(RunError::Spec)?;
     let repeat = repeat.max(1);
     match spec.method.name {
@@ -143,11 +162,18 @@ pub fn run(spec: &Spec, samples: Option<usize>, repeat: usize) -> Result<Outcome
                     dense_violation: 0.0,
                     decision: vec![slew.angle, slew.accel],
                     evaluation_points: tr.len(),
+                    nodes: None,
+                    collocation: None,
+                    start: None,
+                    warm_start_tf: None,
+                    warm_start_time_s: None,
+                    verification: None,
                 },
                 trajectory: tr,
                 solution: None,
             })
         }
+        MethodName::Pseudospectral => pseudospectral(spec, &m, samples, repeat, progress),
         MethodName::Idvd => {
             let settings = spec.settings().map_err(RunError::Spec)?;
             let mut times = Vec::new();
@@ -183,10 +209,175 @@ pub fn run(spec: &Spec, samples: Option<usize>, repeat: usize) -> Result<Outcome
                     dense_violation: sol.dense_violation,
                     decision: sol.decision.clone(),
                     evaluation_points: sol.taus.len(),
+                    nodes: None,
+                    collocation: None,
+                    start: None,
+                    warm_start_tf: None,
+                    warm_start_time_s: None,
+                    verification: None,
                 },
                 trajectory: tr,
                 solution: Some(sol),
             })
         }
     }
+}
+
+fn planner<E: std::fmt::Display>(e: E) -> RunError {
+    RunError::Planner(e.to_string())
+}
+
+/// Rows at `t = 0`, the nodes and `t_f` (or `samples` equally spaced times): states from
+/// the node values (the state polynomial between them), the Lagrange-interpolated
+/// controls `Tx..Tz` (the node values at the nodes) and the clipped piecewise-linear ones.
+fn node_table(r: &ReferenceSolution, samples: Option<usize>) -> Trajectory {
+    let tr = &r.trajectory;
+    let tf = r.tf;
+    let mut rows: Vec<(f64, Vec<f64>, Vec<f64>)> = Vec::new();
+    match samples {
+        Some(n) => {
+            for i in 0..n {
+                let t = tf * i as f64 / (n - 1) as f64;
+                let x = if i + 1 == n {
+                    tr.final_state.clone()
+                } else {
+                    tr.state(t)
+                };
+                rows.push((t, x, tr.control_lagrange(t)));
+            }
+        }
+        None => {
+            rows.push((0.0, tr.support_states[0].clone(), tr.control_lagrange(0.0)));
+            for k in 0..tr.node_t.len() {
+                rows.push((
+                    tr.node_t[k],
+                    tr.node_states[k].clone(),
+                    tr.node_controls[k].clone(),
+                ));
+            }
+            if tr.node_t.last().is_some_and(|&t| t < tf) {
+                rows.push((tf, tr.final_state.clone(), tr.control_lagrange(tf)));
+            }
+        }
+    }
+    let mut out = Trajectory {
+        t: vec![],
+        tau: vec![],
+        lambda: vec![],
+        state_names: ["q1", "q2", "q3", "q4", "wx", "wy", "wz"]
+            .map(String::from)
+            .to_vec(),
+        states: vec![],
+        control_names: ["Tx", "Ty", "Tz", "Tx_linear", "Ty_linear", "Tz_linear"]
+            .map(String::from)
+            .to_vec(),
+        controls: vec![],
+    };
+    for (t, x, u) in rows {
+        out.t.push(t);
+        out.tau.push(t / tf);
+        out.lambda.push(1.0 / tf);
+        out.states.push(x);
+        let mut c = u;
+        c.extend(tr.control_linear(t));
+        out.controls.push(c);
+    }
+    out
+}
+
+fn pseudospectral(
+    spec: &Spec,
+    m: &attitude::slew::Maneuver,
+    samples: Option<usize>,
+    repeat: usize,
+    progress: bool,
+) -> Result<Outcome, RunError> {
+    let (rs, start) = spec.reference_settings().map_err(RunError::Spec)?;
+    let t0 = Instant::now();
+    let (guess, warm_tf) = if start == "idvd" {
+        let settings = spec.settings().map_err(RunError::Spec)?;
+        let s = solve(m, &settings).map_err(planner)?;
+        (Guess::idvd(&s, 400).map_err(planner)?, Some(s.tf))
+    } else {
+        (Guess::eigenaxis(m, 0.2).map_err(planner)?, None)
+    };
+    let warm_time = t0.elapsed().as_secs_f64();
+    if progress {
+        eprintln!(
+            "pseudospectral: {} nodes ({:?}), start {} (t_f {:.4}){}",
+            rs.nodes,
+            rs.collocation,
+            guess.name,
+            guess.tf(),
+            rs.coarse_nodes
+                .map(|c| format!(", via a {c}-node solve"))
+                .unwrap_or_default()
+        );
+    }
+    let mut times = Vec::new();
+    let mut sol = None;
+    for _ in 0..repeat {
+        let mut obs = |it: &Iteration| {
+            if progress {
+                eprintln!(
+                    "  iter {:4}  t_f {:.6}  infeasibility {:.2e}  stationarity {:.2e}",
+                    it.k, it.f, it.kkt.feasibility, it.kkt.stationarity
+                );
+            }
+        };
+        let t = Instant::now();
+        let r = time_optimal::solve(m, &guess, &rs, Some(&mut obs)).map_err(planner)?;
+        times.push(t.elapsed().as_secs_f64());
+        sol = Some(r);
+    }
+    let sol = sol.ok_or_else(|| RunError::Planner("no run".into()))?;
+    let dense_n = 10 * rs.nodes;
+    let v = time_optimal::verify(m, &sol, dense_n).map_err(planner)?;
+    let mut nodes_max = [0.0f64; 3];
+    for u in &sol.trajectory.node_controls {
+        for k in 0..3 {
+            nodes_max[k] = nodes_max[k].max(u[k].abs());
+        }
+    }
+    let mut dense_max = [0.0f64; 3];
+    for i in 0..dense_n {
+        let u = sol
+            .trajectory
+            .control_lagrange(sol.tf * i as f64 / (dense_n - 1) as f64);
+        for k in 0..3 {
+            dense_max[k] = dense_max[k].max(u[k].abs());
+        }
+    }
+    let tr = node_table(&sol, samples);
+    Ok(Outcome {
+        summary: Summary {
+            method: "pseudospectral".into(),
+            order: None,
+            points: None,
+            speed_law: None,
+            feasibility: None,
+            tf: sol.tf,
+            status: format!("{:?}", sol.status),
+            converged: sol.status.is_success(),
+            iterations: sol.iterations,
+            starts: 1,
+            best_start: 0,
+            refinements: 0,
+            solve_time_s: median(&times),
+            solve_times_s: times,
+            max_abs_torque_nodes: nodes_max,
+            max_abs_torque_dense: dense_max,
+            dense_violation: v.lagrange_overshoot.max(0.0),
+            decision: vec![sol.tf],
+            evaluation_points: sol.trajectory.node_t.len(),
+            nodes: Some(rs.nodes),
+            collocation: Some(format!("{:?}", rs.collocation).to_lowercase()),
+            start: Some(guess.name.clone()),
+            warm_start_tf: warm_tf,
+            warm_start_time_s: Some(warm_time),
+            verification: Some(v),
+        },
+        trajectory: tr,
+        solution: None,
+    })
 }

@@ -88,6 +88,8 @@ pub enum MethodName {
     Idvd,
     /// Rest-to-rest bang-bang eigenaxis slew.
     Eigenaxis,
+    /// The true minimum-time slew by the Gauss pseudospectral method (the paper's GPOPS).
+    Pseudospectral,
 }
 
 /// A pinned boundary derivative in the spec.
@@ -130,6 +132,22 @@ pub struct MethodSpec {
     /// Pinned boundary derivatives (`[[method.pin]]` tables).
     #[serde(default)]
     pub pin: Vec<PinSpec>,
+    /// Pseudospectral: collocation nodes.
+    #[serde(default = "d_nodes")]
+    pub nodes: usize,
+    /// Pseudospectral: `"gauss"` (LG, GPOPS) or `"radau"` (LGR).
+    #[serde(default = "d_collocation")]
+    pub collocation: String,
+    /// Pseudospectral: initial guess, `"idvd"` (the IDVD solution of this spec) or
+    /// `"eigenaxis"` (perturbed off its symmetric KKT point).
+    #[serde(default = "d_start")]
+    pub start: String,
+    /// Pseudospectral: nodes of the coarse solve that starts the fine one (0: none).
+    #[serde(default = "d_coarse")]
+    pub coarse_nodes: usize,
+    /// Pseudospectral: SQP iteration limit.
+    #[serde(default = "d_max_iter")]
+    pub max_iter: usize,
 }
 
 fn d_name() -> MethodName {
@@ -153,6 +171,21 @@ fn d_starts() -> usize {
 fn d_seed() -> u64 {
     1
 }
+fn d_nodes() -> usize {
+    100
+}
+fn d_collocation() -> String {
+    "gauss".into()
+}
+fn d_start() -> String {
+    "idvd".into()
+}
+fn d_coarse() -> usize {
+    25
+}
+fn d_max_iter() -> usize {
+    150
+}
 
 impl Default for MethodSpec {
     fn default() -> Self {
@@ -165,6 +198,11 @@ impl Default for MethodSpec {
             starts: d_starts(),
             seed: d_seed(),
             pin: vec![],
+            nodes: d_nodes(),
+            collocation: d_collocation(),
+            start: d_start(),
+            coarse_nodes: d_coarse(),
+            max_iter: d_max_iter(),
         }
     }
 }
@@ -211,6 +249,49 @@ impl Spec {
             return Err(err("boundary.wf", "body rate must be finite"));
         }
         Maneuver::new(body, bounds, b.q0, b.qf, b.w0, b.wf).map_err(|e| err("boundary", e))
+    }
+
+    /// The validated pseudospectral settings and the initial guess name.
+    pub fn reference_settings(
+        &self,
+    ) -> Result<(attitude::time_optimal::ReferenceSettings, String), SpecError> {
+        let m = &self.method;
+        if m.nodes < 4 || m.nodes > 400 {
+            return Err(err(
+                "method.nodes",
+                format!("need 4..=400 collocation nodes, got {}", m.nodes),
+            ));
+        }
+        let collocation = match m.collocation.as_str() {
+            "gauss" => solvers::Collocation::Gauss,
+            "radau" => solvers::Collocation::Radau,
+            other => {
+                return Err(err(
+                    "method.collocation",
+                    format!("unknown value {other:?} (gauss, radau)"),
+                ))
+            }
+        };
+        if !matches!(m.start.as_str(), "idvd" | "eigenaxis") {
+            return Err(err(
+                "method.start",
+                format!("unknown value {:?} (idvd, eigenaxis)", m.start),
+            ));
+        }
+        if m.max_iter == 0 {
+            return Err(err("method.max_iter", "need at least 1"));
+        }
+        let coarse = (m.coarse_nodes >= 4 && m.coarse_nodes < m.nodes).then_some(m.coarse_nodes);
+        Ok((
+            attitude::time_optimal::ReferenceSettings {
+                collocation,
+                nodes: m.nodes,
+                coarse_nodes: coarse,
+                sqp: solvers::SparseSqpSettings::default().max_iter(m.max_iter),
+                ..Default::default()
+            },
+            m.start.clone(),
+        ))
     }
 
     /// The validated planner settings.

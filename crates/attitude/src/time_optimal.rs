@@ -77,6 +77,21 @@ impl OptimalControlProblem for TimeOptimalSlew {
         x.extend(self.maneuver.wf);
         x
     }
+    /// Six conditions: the vector part of `q_f^* q` (zero for `q = q_f` and `q = -q_f`:
+    /// both signs are the same attitude) and `omega - omega_f`. Four quaternion
+    /// components would over-determine the end, since the kinematics conserve `|q|`.
+    /// Both are affine in the state.
+    fn final_dim(&self) -> usize {
+        6
+    }
+    fn final_residual<T: Scalar>(&self, x: &[T], r: &mut [T]) {
+        let q = Quat::new(x[0], x[1], x[2], x[3]);
+        let e = Quat::<T>::from_f64(self.qf).conj() * q;
+        r[..3].copy_from_slice(&e.vec());
+        for k in 0..3 {
+            r[3 + k] = x[4 + k] - T::cst(self.maneuver.wf[k]);
+        }
+    }
     fn final_time_bounds(&self) -> (f64, f64) {
         (1e-3 * self.tf_max, self.tf_max)
     }
@@ -261,7 +276,21 @@ pub fn solve(
             let tfc = coarse.tf;
             let state = |t: f64| tr.state(t);
             let control = |t: f64| tr.control_linear(t);
-            let mut fine = ps.solve(&problem, tfc, &state, &control, observer)?;
+            // the coarse costates give the fine QPs a Lagrangian Hessian from the start
+            let costate = |tau: f64| coarse.costate(tau);
+            let warm = solvers::pseudospectral::MultiplierGuess {
+                costate: &costate,
+                final_multipliers: &coarse.final_multipliers,
+            };
+            let fine_ps = Pseudospectral {
+                sqp: SparseSqpSettings {
+                    prox: settings.sqp.prox.min(1e-3),
+                    ..ps.sqp.clone()
+                },
+                ..ps.clone()
+            };
+            let mut fine =
+                fine_ps.solve_warm(&problem, tfc, &state, &control, Some(warm), observer)?;
             fine.iterations += coarse.iterations;
             fine
         }

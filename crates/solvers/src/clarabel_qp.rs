@@ -51,6 +51,10 @@ pub fn dense_to_csc(m: &DMatrix<f64>, upper: bool) -> CscMatrix<f64> {
     CscMatrix::new(nr, nc, colptr, rowval, nzval)
 }
 
+/// KKT dimension (variables + constraint rows) above which [`solve_csc`] factors with
+/// faer instead of QDLDL.
+pub const FAER_THRESHOLD: usize = 600;
+
 /// Solve `min 1/2 x'Px + q'x`, `A_eq x = b_eq` (first `m_eq` rows of `a`), `A_in x >= b_in`
 /// (the remaining rows, given as `-A_in x + s = -b_in`), with `P` upper-triangular CSC.
 /// Returns the solution in the sign convention of [`QpSolution`].
@@ -75,6 +79,17 @@ pub fn solve_csc(
     if let Some(it) = max_iter {
         sb.max_iter(it);
     }
+    // faer's supernodal LDL for the large transcription QPs (their dense collocation
+    // blocks fill in: 3x faster than QDLDL at 100 nodes), QDLDL for small dense ones
+    let kkt_dim = p.n + a.m;
+    sb.direct_solve_method(
+        if kkt_dim > FAER_THRESHOLD {
+            "faer"
+        } else {
+            "qdldl"
+        }
+        .into(),
+    );
     let settings = sb
         .build()
         .map_err(|e| SolverError::Invalid(format!("{e:?}")))?;

@@ -1,7 +1,7 @@
 //! Minimum-time optimal control problems, the input of the direct transcriptions.
 use flatness_core::Scalar;
 
-/// `min t_f` subject to `x' = f(x, u)`, `x(0) = x_0`, `x(t_f) = x_f`, box bounds on the
+/// `min t_f` subject to `x' = f(x, u)`, `x(0) = x_0`, `psi(x(t_f)) = 0`, box bounds on the
 /// states and controls and on `t_f`.
 ///
 /// The dynamics are generic over [`Scalar`], so the transcription differentiates them with
@@ -23,8 +23,23 @@ pub trait OptimalControlProblem {
     }
     /// `x(0)`.
     fn initial_state(&self) -> Vec<f64>;
-    /// `x(t_f)`.
+    /// The target final state: the default final condition `x(t_f) = final_state()` and a
+    /// reference for guesses.
     fn final_state(&self) -> Vec<f64>;
+    /// Number of final conditions `psi(x(t_f)) = 0` (default: the state dimension).
+    fn final_dim(&self) -> usize {
+        self.state_dim()
+    }
+    /// The final conditions `psi(x(t_f))`, `final_dim()` values (default
+    /// `x - final_state()`). Problems whose dynamics conserve a function of the state (the
+    /// quaternion norm) impose fewer, independent conditions here, or the linearised
+    /// constraints become rank deficient.
+    fn final_residual<T: Scalar>(&self, x: &[T], r: &mut [T]) {
+        let xf = self.final_state();
+        for (ri, (xi, fi)) in r.iter_mut().zip(x.iter().zip(&xf)) {
+            *ri = *xi - T::cst(*fi);
+        }
+    }
     /// Bounds on the final time, `0 < lower < upper`.
     fn final_time_bounds(&self) -> (f64, f64);
     /// Names of the state components (for CSV headers).

@@ -12,12 +12,16 @@
 //!   nodes only.
 //! * **Radau** ([`Collocation::Radau`]): `N` LGR nodes including `-1`; the state polynomial
 //!   runs through the LGR nodes and `+1` (degree `N`), the dynamics are collocated at the
-//!   LGR nodes and `X(+1) = x_f` is a support value.
+//!   LGR nodes and the final state is the support value `X(+1)`.
 //!
-//! Variables are node-major, `[x_1, u_1, x_2, u_2, ..., t_f]` (fixed boundary states are not
-//! variables), so each node's derivatives form one dense block: a `DualSVec64` Jacobian and
-//! a `Dual2SVec64` Hessian of `s . f(x, u)` per node, scattered into the sparse matrices of
-//! [`SparseNlp`].
+//! In both, the final state `X_f` is a variable constrained by the problem's final
+//! conditions `psi(X_f) = 0` ([`OptimalControlProblem::final_residual`]), so a problem can
+//! impose fewer conditions than states (an attitude: 3 quaternion components, not 4).
+//!
+//! Variables are node-major, `[x_1, u_1, x_2, u_2, ..., X_f, t_f]` (the fixed initial state
+//! is not a variable), so each node's derivatives form one dense block: a `DualSVec64`
+//! Jacobian and a `Dual2SVec64` Hessian of `s . f(x, u)` per node (and one for `psi`),
+//! scattered into the sparse matrices of [`SparseNlp`].
 use crate::collocation::{
     barycentric_weights, differentiation_matrix, legendre_gauss, legendre_gauss_radau,
 };
@@ -51,7 +55,7 @@ pub enum Collocation {
     /// Legendre-Gauss nodes, final state by Gauss quadrature (the Gauss pseudospectral
     /// method, as in GPOPS).
     Gauss,
-    /// Legendre-Gauss-Radau nodes (including `-1`), final state a support point.
+    /// Legendre-Gauss-Radau nodes (including `-1`), final state the support point `+1`.
     Radau,
 }
 
@@ -59,7 +63,6 @@ pub enum Collocation {
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Support {
     Initial,
-    Final,
     /// A variable starting at this column.
     Free(usize),
 }
@@ -87,9 +90,13 @@ pub struct PseudospectralNlp<'a, P: OptimalControlProblem> {
     node_support: Vec<usize>,
     /// First control column of each node.
     u_col: Vec<usize>,
+    /// Radau: first column of the final-state variables `X_f` (Gauss: `X_f` is the
+    /// quadrature of the dynamics, not a variable).
+    xf_col: Option<usize>,
+    /// Number of final conditions.
+    nf: usize,
     n: usize,
     x0: Vec<f64>,
-    xf: Vec<f64>,
 }
 
 /// Per-node values and Jacobians `df/d(x, u)` (row-major `nx x nz`).
@@ -187,8 +194,22 @@ impl<'a, P: OptimalControlProblem> PseudospectralNlp<'a, P> {
                     node_support.push(k);
                 }
                 support_tau.push(1.0);
-                supports.push(Support::Final);
+                supports.push(Support::Free(col));
             }
+        }
+        // the final state is a variable (after the nodes, before t_f) in both schemes
+        let xf_col = if collocation == Collocation::Gauss {
+            None
+        } else {
+            let c = col;
+            col += nx;
+            Some(c)
+        };
+        let nf = problem.final_dim();
+        if nf > nx {
+            return Err(SolverError::Invalid(format!(
+                "{nf} final conditions for {nx} states"
+            )));
         }
         let d = differentiation_matrix(&support_tau, &tau);
         Ok(Self {
@@ -203,9 +224,10 @@ impl<'a, P: OptimalControlProblem> PseudospectralNlp<'a, P> {
             d,
             node_support,
             u_col,
+            xf_col,
+            nf,
             n: col + 1,
             x0,
-            xf,
         })
     }
 
@@ -234,7 +256,6 @@ impl<'a, P: OptimalControlProblem> PseudospectralNlp<'a, P> {
     fn support_state<'b>(&'b self, x: &'b [f64], s: usize) -> &'b [f64] {
         match self.supports[s] {
             Support::Initial => &self.x0,
-            Support::Final => &self.xf,
             Support::Free(c) => &x[c..c + self.nx],
         }
     }
@@ -245,10 +266,6 @@ impl<'a, P: OptimalControlProblem> PseudospectralNlp<'a, P> {
 
     fn node_control<'b>(&self, x: &'b [f64], k: usize) -> &'b [f64] {
         &x[self.u_col[k]..self.u_col[k] + self.nu]
-    }
-
-    fn has_quadrature_rows(&self) -> bool {
-        self.collocation == Collocation::Gauss
     }
 
     fn rhs(&self, x: &[f64], k: usize) -> Vec<f64> {
@@ -325,6 +342,88 @@ impl<'a, P: OptimalControlProblem> PseudospectralNlp<'a, P> {
         (grad, hess)
     }
 
+    /// `psi(X_f)` and its Jacobian (row-major `nf x nx`).
+    fn final_jacobian_n<const N: usize>(&self, xf: &[f64]) -> (Vec<f64>, Vec<f64>) {
+        let z: Vec<DualSVec64<N>> = xf
+            .iter()
+            .enumerate()
+            .map(|(i, &v)| {
+                DualSVec64::<N>::new(v, Derivative::derivative_generic(Const::<N>, U1, i))
+            })
+            .collect();
+        let mut r = vec![DualSVec64::<N>::from(0.0); self.nf];
+        self.problem.final_residual(&z, &mut r);
+        let mut jac = vec![0.0; self.nf * self.nx];
+        for (i, ri) in r.iter().enumerate() {
+            let e = ri.eps.unwrap_generic(Const::<N>, U1);
+            jac[i * self.nx..(i + 1) * self.nx].copy_from_slice(&e.as_slice()[..self.nx]);
+        }
+        (r.iter().map(|v| v.re).collect(), jac)
+    }
+
+    /// Hessian of `nu . psi(X_f)` (row-major `nx x nx`).
+    fn final_hessian_n<const N: usize>(&self, xf: &[f64], nu: &[f64]) -> Vec<f64> {
+        let z: Vec<Dual2SVec64<N>> = xf
+            .iter()
+            .enumerate()
+            .map(|(i, &v)| {
+                Dual2SVec64::<N>::new(
+                    v,
+                    Derivative::derivative_generic(U1, Const::<N>, i),
+                    Derivative::none(),
+                )
+            })
+            .collect();
+        let mut r = vec![Dual2SVec64::<N>::from(0.0); self.nf];
+        self.problem.final_residual(&z, &mut r);
+        let mut phi = Dual2SVec64::<N>::from(0.0);
+        for (ri, &w) in r.iter().zip(nu) {
+            phi += *ri * w;
+        }
+        let h = phi.v2.unwrap_generic(Const::<N>, Const::<N>);
+        let mut out = vec![0.0; self.nx * self.nx];
+        for a in 0..self.nx {
+            for b in 0..self.nx {
+                out[a * self.nx + b] = h[(a, b)];
+            }
+        }
+        out
+    }
+
+    fn final_jacobian(&self, xf: &[f64]) -> (Vec<f64>, Vec<f64>) {
+        dispatch!(self.nx + self.nu, self.final_jacobian_n::<N>(xf))
+    }
+
+    fn final_hessian(&self, xf: &[f64], nu: &[f64]) -> Vec<f64> {
+        dispatch!(self.nx + self.nu, self.final_hessian_n::<N>(xf, nu))
+    }
+
+    /// First row of the final conditions `psi`.
+    fn psi_row(&self) -> usize {
+        self.nodes() * self.nx
+    }
+
+    /// The final state: the Radau support variable, or for Gauss the quadrature
+    /// `X_f = X_0 + (t_f / 2) sum_k w_k f(X_k, U_k)` (Eq. of the Gauss pseudospectral
+    /// method; substituting it keeps `X_f` out of the variables, whose extra couplings
+    /// tripled Clarabel's factorisation cost at 100 nodes).
+    fn final_state_of(&self, x: &[f64]) -> Vec<f64> {
+        match self.xf_col {
+            Some(c) => x[c..c + self.nx].to_vec(),
+            None => {
+                let tf = x[self.tf_col()];
+                let mut xf = self.x0.clone();
+                for k in 0..self.nodes() {
+                    let f = self.rhs(x, k);
+                    for i in 0..self.nx {
+                        xf[i] += 0.5 * tf * self.weights[k] * f[i];
+                    }
+                }
+                xf
+            }
+        }
+    }
+
     fn derivs(&self, x: &[f64]) -> Vec<NodeDerivs> {
         dispatch!(self.nx + self.nu, self.derivs_n::<N>(x))
     }
@@ -336,7 +435,7 @@ impl<'a, P: OptimalControlProblem> PseudospectralNlp<'a, P> {
     /// Emit the Jacobian triplets in a fixed order (values from `nd`, `tf`, or zeros).
     fn jacobian_entries(
         &self,
-        nd: Option<(&[NodeDerivs], f64)>,
+        nd: Option<(&[NodeDerivs], f64, &[f64])>,
         emit: &mut impl FnMut(usize, usize, f64),
     ) {
         let (nx, nu) = (self.nx, self.nu);
@@ -366,24 +465,38 @@ impl<'a, P: OptimalControlProblem> PseudospectralNlp<'a, P> {
                 emit(row, tfc, -0.5 * fval(k, i));
             }
         }
-        if self.has_quadrature_rows() {
-            let base = self.nodes() * nx;
-            for i in 0..nx {
-                let row = base + i;
-                let mut ft = 0.0;
-                for k in 0..self.nodes() {
-                    let w = self.weights[k];
-                    if let Some(c) = self.x_col(k) {
-                        for l in 0..nx {
-                            emit(row, c + l, 0.5 * tf * w * val(k, i, l));
-                        }
+        let base = self.psi_row();
+        let jpsi = |r: usize, i: usize| nd.map(|v| v.2[r * nx + i]).unwrap_or(0.0);
+        match self.xf_col {
+            Some(c) => {
+                for r in 0..self.nf {
+                    for l in 0..nx {
+                        emit(base + r, c + l, jpsi(r, l));
                     }
-                    for l in 0..nu {
-                        emit(row, self.u_col[k] + l, 0.5 * tf * w * val(k, i, nx + l));
-                    }
-                    ft += w * fval(k, i);
                 }
-                emit(row, tfc, 0.5 * ft);
+            }
+            None => {
+                // psi(x_0 + (t_f / 2) sum_k w_k f_k): chain rule through the quadrature
+                for r in 0..self.nf {
+                    let row = base + r;
+                    let mut ft = 0.0;
+                    for k in 0..self.nodes() {
+                        let w = self.weights[k];
+                        let dot = |l: usize| -> f64 {
+                            (0..nx).map(|i| jpsi(r, i) * val(k, i, l)).sum::<f64>()
+                        };
+                        if let Some(c) = self.x_col(k) {
+                            for l in 0..nx {
+                                emit(row, c + l, 0.5 * tf * w * dot(l));
+                            }
+                        }
+                        for l in 0..nu {
+                            emit(row, self.u_col[k] + l, 0.5 * tf * w * dot(nx + l));
+                        }
+                        ft += w * (0..nx).map(|i| jpsi(r, i) * fval(k, i)).sum::<f64>();
+                    }
+                    emit(row, tfc, 0.5 * ft);
+                }
             }
         }
     }
@@ -406,6 +519,10 @@ impl<'a, P: OptimalControlProblem> PseudospectralNlp<'a, P> {
             let u = control(t);
             x[self.u_col[k]..self.u_col[k] + self.nu].copy_from_slice(&u[..self.nu]);
         }
+        if let Some(c) = self.xf_col {
+            let xf = state(tf);
+            x[c..c + self.nx].copy_from_slice(&xf[..self.nx]);
+        }
         x[self.tf_col()] = tf;
         x
     }
@@ -417,19 +534,8 @@ impl<'a, P: OptimalControlProblem> PseudospectralNlp<'a, P> {
         let support_states: Vec<Vec<f64>> = (0..self.supports.len())
             .map(|s| self.support_state(x, s).to_vec())
             .collect();
-        // the Gauss final state is the quadrature value; it is not on the state polynomial
-        let final_state = if self.has_quadrature_rows() {
-            let mut xf = self.x0.clone();
-            for k in 0..self.nodes() {
-                let f = self.rhs(x, k);
-                for i in 0..self.nx {
-                    xf[i] += 0.5 * tf * self.weights[k] * f[i];
-                }
-            }
-            xf
-        } else {
-            support_states.last().cloned().unwrap_or_default()
-        };
+        // (Gauss: the quadrature value, not on the state polynomial)
+        let final_state = self.final_state_of(x);
         let (ulb, uub) = self.problem.control_bounds();
         Trajectory {
             collocation: self.collocation,
@@ -453,11 +559,7 @@ impl<'a, P: OptimalControlProblem> PseudospectralNlp<'a, P> {
 
 impl<P: OptimalControlProblem> SparseNlp for PseudospectralNlp<'_, P> {
     fn dims(&self) -> NlpDims {
-        let quad = if self.has_quadrature_rows() {
-            self.nx
-        } else {
-            0
-        };
+        let quad = self.nf;
         NlpDims {
             n: self.n,
             m_eq: self.nodes() * self.nx + quad,
@@ -480,6 +582,10 @@ impl<P: OptimalControlProblem> SparseNlp for PseudospectralNlp<'_, P> {
             lb[u..u + self.nu].copy_from_slice(&ulb);
             ub[u..u + self.nu].copy_from_slice(&uub);
         }
+        if let Some(c) = self.xf_col {
+            lb[c..c + self.nx].copy_from_slice(&xlb);
+            ub[c..c + self.nx].copy_from_slice(&xub);
+        }
         lb[self.tf_col()] = tlb;
         ub[self.tf_col()] = tub;
         (lb, ub)
@@ -498,13 +604,21 @@ impl<P: OptimalControlProblem> SparseNlp for PseudospectralNlp<'_, P> {
                 c_eq[k * nx + i] = acc;
             }
         }
-        if self.has_quadrature_rows() {
-            let base = self.nodes() * nx;
-            for i in 0..nx {
-                let q: f64 = (0..self.nodes()).map(|k| self.weights[k] * f[k][i]).sum();
-                c_eq[base + i] = self.x0[i] + 0.5 * tf * q - self.xf[i];
+        let xf = match self.xf_col {
+            Some(c) => x[c..c + nx].to_vec(),
+            None => {
+                let mut xf = self.x0.clone();
+                for (k, fk) in f.iter().enumerate() {
+                    for i in 0..nx {
+                        xf[i] += 0.5 * tf * self.weights[k] * fk[i];
+                    }
+                }
+                xf
             }
-        }
+        };
+        let base = self.psi_row();
+        self.problem
+            .final_residual(&xf, &mut c_eq[base..base + self.nf]);
         Ok(tf)
     }
 
@@ -522,8 +636,9 @@ impl<P: OptimalControlProblem> SparseNlp for PseudospectralNlp<'_, P> {
 
     fn jacobian_values(&mut self, x: &[f64], values: &mut [f64]) -> Result<(), SolverError> {
         let nd = self.derivs(x);
+        let (_, fj) = self.final_jacobian(&self.final_state_of(x));
         let mut k = 0;
-        self.jacobian_entries(Some((&nd, x[self.tf_col()])), &mut |_, _, v| {
+        self.jacobian_entries(Some((&nd, x[self.tf_col()], &fj)), &mut |_, _, v| {
             values[k] = v;
             k += 1;
         });
@@ -531,7 +646,7 @@ impl<P: OptimalControlProblem> SparseNlp for PseudospectralNlp<'_, P> {
     }
 
     fn hessian_blocks(&self) -> Vec<Vec<usize>> {
-        (0..self.nodes())
+        let mut blocks: Vec<Vec<usize>> = (0..self.nodes())
             .map(|k| {
                 let mut b: Vec<usize> = match self.x_col(k) {
                     Some(c) => (c..c + self.nx).collect(),
@@ -541,7 +656,12 @@ impl<P: OptimalControlProblem> SparseNlp for PseudospectralNlp<'_, P> {
                 b.push(self.tf_col());
                 b
             })
-            .collect()
+            .collect();
+        // Radau: the final conditions psi(X_f) on the support variable
+        if let Some(c) = self.xf_col {
+            blocks.push((c..c + self.nx).collect());
+        }
+        blocks
     }
 
     fn hessian_values(
@@ -553,18 +673,27 @@ impl<P: OptimalControlProblem> SparseNlp for PseudospectralNlp<'_, P> {
         values: &mut [f64],
     ) -> Result<(), SolverError> {
         // L = sigma t_f - y . c: the node terms are (t_f / 2) s_k . f(x_k, u_k) with
-        // s_k = y_k (defects) - w_k nu (quadrature rows).
+        // s_k = y_k (defects) - w_k mu, where for Gauss mu = J_psi' nu carries the final
+        // conditions through the quadrature (the curvature of psi itself is left out:
+        // exact for affine psi such as x - x_f or the attitude's conditions).
         let (nx, nu) = (self.nx, self.nu);
         let nz = nx + nu;
         let tf = x[self.tf_col()];
+        let base = self.psi_row();
+        let nu_psi = &y_eq[base..base + self.nf];
+        let mu: Vec<f64> = if self.xf_col.is_none() {
+            let (_, jpsi) = self.final_jacobian(&self.final_state_of(x));
+            (0..nx)
+                .map(|i| (0..self.nf).map(|r| jpsi[r * nx + i] * nu_psi[r]).sum())
+                .collect()
+        } else {
+            vec![0.0; nx]
+        };
         let mut off = 0;
         for k in 0..self.nodes() {
             let mut s: Vec<f64> = y_eq[k * nx..(k + 1) * nx].to_vec();
-            if self.has_quadrature_rows() {
-                let base = self.nodes() * nx;
-                for i in 0..nx {
-                    s[i] -= self.weights[k] * y_eq[base + i];
-                }
+            for i in 0..nx {
+                s[i] -= self.weights[k] * mu[i];
             }
             let (grad, hess) = self.weighted_hessian(x, k, &s);
             // block variables: free part of z, then t_f
@@ -583,6 +712,13 @@ impl<P: OptimalControlProblem> SparseNlp for PseudospectralNlp<'_, P> {
             }
             values[off + nb * nb - 1] = 0.0;
             off += nb * nb;
+        }
+        // Radau: - nu_psi . psi(X_f) on the support variable
+        if let Some(c) = self.xf_col {
+            let h = self.final_hessian(&x[c..c + nx], nu_psi);
+            for (v, hv) in values[off..off + nx * nx].iter_mut().zip(&h) {
+                *v = -hv;
+            }
         }
         Ok(())
     }
@@ -691,6 +827,25 @@ pub struct PseudospectralSolution {
     pub variables: usize,
     /// NLP equality constraints.
     pub constraints: usize,
+    /// Costate estimates at the nodes, `y_k / w_k` (defect multipliers over the weights).
+    pub costates: Vec<Vec<f64>>,
+    /// Multipliers of the final conditions.
+    pub final_multipliers: Vec<f64>,
+}
+
+/// Multiplier warm start for [`Pseudospectral::solve_warm`].
+pub struct MultiplierGuess<'a> {
+    /// Costate as a function of `tau in [-1, 1]`.
+    pub costate: &'a dyn Fn(f64) -> Vec<f64>,
+    /// Multipliers of the final conditions.
+    pub final_multipliers: &'a [f64],
+}
+
+impl PseudospectralSolution {
+    /// The costate interpolated in `tau` (Lagrange through the nodes).
+    pub fn costate(&self, tau: f64) -> Vec<f64> {
+        lagrange(&self.trajectory.node_tau, &self.costates, tau)
+    }
 }
 
 /// The Gauss pseudospectral (or Radau) solver: transcription plus sparse SQP.
@@ -732,13 +887,51 @@ impl Pseudospectral {
         control: &dyn Fn(f64) -> Vec<f64>,
         observer: Option<&mut dyn Observer>,
     ) -> Result<PseudospectralSolution, SolverError> {
+        self.solve_warm(problem, tf, state, control, None, observer)
+    }
+
+    /// [`Pseudospectral::solve`] with multipliers from a related solve (a coarser mesh):
+    /// defect multipliers `w_k lambda(tau_k)` from the costate, the final ones as given.
+    pub fn solve_warm<P: OptimalControlProblem>(
+        &self,
+        problem: &P,
+        tf: f64,
+        state: &dyn Fn(f64) -> Vec<f64>,
+        control: &dyn Fn(f64) -> Vec<f64>,
+        multipliers: Option<MultiplierGuess<'_>>,
+        observer: Option<&mut dyn Observer>,
+    ) -> Result<PseudospectralSolution, SolverError> {
         let mut nlp = PseudospectralNlp::new(problem, self.collocation, self.nodes)?;
         let x0 = nlp.initial_point(tf, state, control);
         if x0.iter().any(|v| !v.is_finite()) {
             return Err(SolverError::NotFinite("initial guess"));
         }
         let dims = nlp.dims();
-        let r = SparseSqp::new(self.sqp.clone()).solve(&mut nlp, &x0, observer);
+        let y0 = multipliers.map(|mg| {
+            let mut y = Vec::with_capacity(dims.m_eq);
+            for k in 0..nlp.nodes() {
+                let l = (mg.costate)(nlp.tau[k]);
+                y.extend(l.iter().take(nlp.nx).map(|v| v * nlp.weights[k]));
+            }
+            y.extend(mg.final_multipliers.iter().take(nlp.nf));
+            y.resize(dims.m_eq, 0.0);
+            y
+        });
+        let r = SparseSqp::new(self.sqp.clone()).solve_from(&mut nlp, &x0, y0.as_deref(), observer);
+        let nx = nlp.nx;
+        let costates = (0..nlp.nodes())
+            .map(|k| {
+                r.y_eq
+                    .get(k * nx..(k + 1) * nx)
+                    .map(|v| v.iter().map(|y| y / nlp.weights[k]).collect())
+                    .unwrap_or_else(|| vec![0.0; nx])
+            })
+            .collect();
+        let final_multipliers = r
+            .y_eq
+            .get(nlp.psi_row()..nlp.psi_row() + nlp.nf)
+            .map(|v| v.to_vec())
+            .unwrap_or_default();
         Ok(PseudospectralSolution {
             status: r.status,
             tf: r.x[nlp.tf_col()],
@@ -747,6 +940,8 @@ impl Pseudospectral {
             kkt: r.kkt,
             variables: dims.n,
             constraints: dims.m_eq,
+            costates,
+            final_multipliers,
         })
     }
 }

@@ -302,6 +302,18 @@ impl SparseSqp {
         &self,
         p: &mut P,
         x0: &[f64],
+        observer: Option<&mut dyn Observer>,
+    ) -> SqpResult {
+        self.solve_from(p, x0, None, observer)
+    }
+
+    /// Solve from `x0` with initial constraint multipliers `y0` (`[y_eq, y_in]`), so the
+    /// first QP already has a Lagrangian Hessian (a warm start from a related solve).
+    pub fn solve_from<P: SparseNlp>(
+        &self,
+        p: &mut P,
+        x0: &[f64],
+        y0: Option<&[f64]>,
         mut observer: Option<&mut dyn Observer>,
     ) -> SqpResult {
         let s = &self.settings;
@@ -332,8 +344,12 @@ impl SparseSqp {
         };
         let mut evaluations = 1;
         let mut jacobians = 0;
-        let mut y = vec![0.0; m];
+        let mut y = match y0 {
+            Some(v) if v.len() == m && v.iter().all(|x| x.is_finite()) => v.to_vec(),
+            _ => vec![0.0; m],
+        };
         let mut rho = s.prox;
+        let mut zb = vec![0.0; structure.bound_rows.len()];
         let mut stalled = 0usize;
         let mut history: Vec<f64> = Vec::new();
         let mut mu = 1e-6f64;
@@ -397,6 +413,36 @@ impl SparseSqp {
                     evaluations,
                     jacobians,
                 );
+            }
+            // converged with the last QP's multipliers? (saves the final QP solve)
+            if k > 0 {
+                let jmat = structure.jac.matrix(&jv);
+                let pre = residuals(&structure, &jmat, &g, &pt, &y, &zb);
+                if pre.feasibility <= s.feas_tol
+                    && pre.stationarity <= s.tol
+                    && pre.complementarity <= s.tol
+                {
+                    if let Some(o) = observer.as_deref_mut() {
+                        o.observe(&Iteration {
+                            k,
+                            f: pt.f,
+                            kkt: pre,
+                            alpha: 0.0,
+                            step: 0.0,
+                            working: 0,
+                            elastic: false,
+                        });
+                    }
+                    return finish(
+                        SqpStatus::Converged,
+                        &pt,
+                        pre,
+                        &y,
+                        k,
+                        evaluations,
+                        jacobians,
+                    );
+                }
             }
             let mut av = Vec::with_capacity(jv.len() + structure.bound_rows.len());
             for (i, &v) in jv.iter().enumerate() {
@@ -468,32 +514,7 @@ impl SparseSqp {
             let z_new = sol.y_in[mi..].to_vec();
             // KKT residuals at x with the QP multipliers
             let jmat = structure.jac.matrix(&jv);
-            let mut r = g.clone();
-            let neg_y: Vec<f64> = y_new.iter().map(|v| -v).collect();
-            add_transpose_times(&jmat, &neg_y, &mut r);
-            let mut comp = 0.0f64;
-            for (kr, &(i, sg)) in structure.bound_rows.iter().enumerate() {
-                // bound multiplier enters grad L as +z (upper) or -z (lower)
-                r[i] += sg * z_new[kr];
-                let slack = if sg > 0.0 {
-                    structure.ub[i] - pt.x[i]
-                } else {
-                    pt.x[i] - structure.lb[i]
-                };
-                comp = comp.max((z_new[kr] * slack).abs());
-            }
-            for (i, &c) in pt.c_in.iter().enumerate() {
-                comp = comp.max((y_new[me + i] * c).abs());
-            }
-            let stationarity = r.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-            let mult_sum: f64 =
-                y_new.iter().chain(&z_new).map(|v| v.abs()).sum::<f64>() / ((m + n) as f64);
-            let sd = mult_sum.max(100.0) / 100.0;
-            kkt = KktResiduals {
-                stationarity: stationarity / sd,
-                feasibility: pt.viol_inf(),
-                complementarity: comp / sd,
-            };
+            kkt = residuals(&structure, &jmat, &g, &pt, &y_new, &z_new);
             let step = dvec.iter().fold(0.0f64, |a, v| a.max(v.abs()));
             let xnorm = pt.x.iter().fold(0.0f64, |a, v| a.max(v.abs()));
             if better(&pt, &best, s.feas_tol) || k == 0 {
@@ -649,6 +670,7 @@ impl SparseSqp {
                 Some(t) => {
                     pt = t;
                     y = y_new;
+                    zb = z_new;
                     rho = if alpha >= 1.0 {
                         (rho * 0.1).max(s.prox_min)
                     } else if alpha < 0.25 {
@@ -689,6 +711,45 @@ impl SparseSqp {
     }
 }
 
+/// KKT residuals at `pt` with multipliers `y` (constraints) and `z` (bound rows), scaled
+/// like IPOPT's (`s_d = max(100, mean |multiplier|) / 100`).
+fn residuals(
+    st: &Structure,
+    jmat: &CscMatrix<f64>,
+    g: &[f64],
+    pt: &Point,
+    y: &[f64],
+    z: &[f64],
+) -> KktResiduals {
+    let (n, me) = (st.dims.n, st.dims.m_eq);
+    let m = me + st.dims.m_in;
+    let mut r = g.to_vec();
+    let neg_y: Vec<f64> = y.iter().map(|v| -v).collect();
+    add_transpose_times(jmat, &neg_y, &mut r);
+    let mut comp = 0.0f64;
+    for (kr, &(i, sg)) in st.bound_rows.iter().enumerate() {
+        // a bound multiplier enters grad L as +z (upper) or -z (lower)
+        r[i] += sg * z[kr];
+        let slack = if sg > 0.0 {
+            st.ub[i] - pt.x[i]
+        } else {
+            pt.x[i] - st.lb[i]
+        };
+        comp = comp.max((z[kr] * slack).abs());
+    }
+    for (i, &c) in pt.c_in.iter().enumerate() {
+        comp = comp.max((y[me + i] * c).abs());
+    }
+    let stationarity = r.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    let mult_sum: f64 = y.iter().chain(z).map(|v| v.abs()).sum::<f64>() / ((m + n) as f64);
+    let sd = mult_sum.max(100.0) / 100.0;
+    KktResiduals {
+        stationarity: stationarity / sd,
+        feasibility: pt.viol_inf(),
+        complementarity: comp / sd,
+    }
+}
+
 fn failed(x0: &[f64], status: SqpStatus) -> SqpResult {
     SqpResult {
         status,
@@ -701,5 +762,200 @@ fn failed(x0: &[f64], status: SqpStatus) -> SqpResult {
         evaluations: 0,
         jacobians: 0,
         hessian: Vec::new(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Hock-Schittkowski 71 in sparse form (one dense Hessian block).
+    struct Hs71;
+    impl SparseNlp for Hs71 {
+        fn dims(&self) -> NlpDims {
+            NlpDims {
+                n: 4,
+                m_eq: 1,
+                m_in: 1,
+            }
+        }
+        fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
+            (vec![1.0; 4], vec![5.0; 4])
+        }
+        fn eval(&mut self, x: &[f64], ce: &mut [f64], ci: &mut [f64]) -> Result<f64, SolverError> {
+            ce[0] = x.iter().map(|v| v * v).sum::<f64>() - 40.0;
+            ci[0] = x[0] * x[1] * x[2] * x[3] - 25.0;
+            Ok(x[0] * x[3] * (x[0] + x[1] + x[2]) + x[2])
+        }
+        fn gradient(&mut self, x: &[f64], g: &mut [f64]) -> Result<(), SolverError> {
+            g[0] = x[3] * (2.0 * x[0] + x[1] + x[2]);
+            g[1] = x[0] * x[3];
+            g[2] = x[0] * x[3] + 1.0;
+            g[3] = x[0] * (x[0] + x[1] + x[2]);
+            Ok(())
+        }
+        fn jacobian_structure(&self) -> Vec<(usize, usize)> {
+            (0..2).flat_map(|r| (0..4).map(move |c| (r, c))).collect()
+        }
+        fn jacobian_values(&mut self, x: &[f64], v: &mut [f64]) -> Result<(), SolverError> {
+            for c in 0..4 {
+                v[c] = 2.0 * x[c];
+                v[4 + c] = (0..4).filter(|&k| k != c).map(|k| x[k]).product();
+            }
+            Ok(())
+        }
+        fn hessian_blocks(&self) -> Vec<Vec<usize>> {
+            vec![vec![0, 1, 2, 3]]
+        }
+        fn hessian_values(
+            &mut self,
+            x: &[f64],
+            sigma: f64,
+            y_eq: &[f64],
+            y_in: &[f64],
+            v: &mut [f64],
+        ) -> Result<(), SolverError> {
+            let hf = [
+                [2.0 * x[3], x[3], x[3], 2.0 * x[0] + x[1] + x[2]],
+                [x[3], 0.0, 0.0, x[0]],
+                [x[3], 0.0, 0.0, x[0]],
+                [2.0 * x[0] + x[1] + x[2], x[0], x[0], 0.0],
+            ];
+            for r in 0..4 {
+                for c in 0..4 {
+                    let ceq = if r == c { 2.0 } else { 0.0 };
+                    let cin = if r == c {
+                        0.0
+                    } else {
+                        (0..4).filter(|&k| k != r && k != c).map(|k| x[k]).product()
+                    };
+                    v[r * 4 + c] = sigma * hf[r][c] - y_eq[0] * ceq - y_in[0] * cin;
+                }
+            }
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn hs71_reaches_the_known_optimum() {
+        let r = SparseSqp::default().solve(&mut Hs71, &[1.0, 5.0, 5.0, 1.0], None);
+        assert!(r.status.is_success(), "{:?}", r.status);
+        assert!((r.f - 17.014_017_3).abs() < 1e-5, "f = {}", r.f);
+        let want = [1.0, 4.742_999_6, 3.821_150_2, 1.379_408_3];
+        for (a, b) in r.x.iter().zip(want) {
+            assert!((a - b).abs() < 1e-4, "{:?}", r.x);
+        }
+    }
+
+    /// `x0 + x1 = 1` and `x0 + x1 = 3`: the linearisation is inconsistent.
+    struct Inconsistent;
+    impl SparseNlp for Inconsistent {
+        fn dims(&self) -> NlpDims {
+            NlpDims {
+                n: 2,
+                m_eq: 2,
+                m_in: 0,
+            }
+        }
+        fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
+            (vec![-10.0; 2], vec![10.0; 2])
+        }
+        fn eval(&mut self, x: &[f64], ce: &mut [f64], _: &mut [f64]) -> Result<f64, SolverError> {
+            ce[0] = x[0] + x[1] - 1.0;
+            ce[1] = x[0] + x[1] - 3.0;
+            Ok(x[0] * x[0] + x[1] * x[1])
+        }
+        fn gradient(&mut self, x: &[f64], g: &mut [f64]) -> Result<(), SolverError> {
+            g[0] = 2.0 * x[0];
+            g[1] = 2.0 * x[1];
+            Ok(())
+        }
+        fn jacobian_structure(&self) -> Vec<(usize, usize)> {
+            vec![(0, 0), (0, 1), (1, 0), (1, 1)]
+        }
+        fn jacobian_values(&mut self, _: &[f64], v: &mut [f64]) -> Result<(), SolverError> {
+            v.iter_mut().for_each(|x| *x = 1.0);
+            Ok(())
+        }
+        fn hessian_blocks(&self) -> Vec<Vec<usize>> {
+            vec![vec![0], vec![1]]
+        }
+        fn hessian_values(
+            &mut self,
+            _: &[f64],
+            sigma: f64,
+            _: &[f64],
+            _: &[f64],
+            v: &mut [f64],
+        ) -> Result<(), SolverError> {
+            v[0] = 2.0 * sigma;
+            v[1] = 2.0 * sigma;
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn inconsistent_constraints_are_reported_not_converged() {
+        let r = SparseSqp::default().solve(&mut Inconsistent, &[0.0, 0.0], None);
+        assert!(
+            matches!(r.status, SqpStatus::Infeasible | SqpStatus::QpFailure(_)),
+            "{:?}",
+            r.status
+        );
+    }
+
+    #[test]
+    fn bad_structure_is_an_error_status() {
+        struct Bad;
+        impl SparseNlp for Bad {
+            fn dims(&self) -> NlpDims {
+                NlpDims {
+                    n: 1,
+                    m_eq: 1,
+                    m_in: 0,
+                }
+            }
+            fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
+                (vec![0.0], vec![1.0])
+            }
+            fn eval(
+                &mut self,
+                _: &[f64],
+                c: &mut [f64],
+                _: &mut [f64],
+            ) -> Result<f64, SolverError> {
+                c[0] = 0.0;
+                Ok(0.0)
+            }
+            fn gradient(&mut self, _: &[f64], g: &mut [f64]) -> Result<(), SolverError> {
+                g[0] = 0.0;
+                Ok(())
+            }
+            fn jacobian_structure(&self) -> Vec<(usize, usize)> {
+                vec![(3, 0)]
+            }
+            fn jacobian_values(&mut self, _: &[f64], _: &mut [f64]) -> Result<(), SolverError> {
+                Ok(())
+            }
+            fn hessian_blocks(&self) -> Vec<Vec<usize>> {
+                vec![]
+            }
+            fn hessian_values(
+                &mut self,
+                _: &[f64],
+                _: f64,
+                _: &[f64],
+                _: &[f64],
+                _: &mut [f64],
+            ) -> Result<(), SolverError> {
+                Ok(())
+            }
+        }
+        let r = SparseSqp::default().solve(&mut Bad, &[0.5], None);
+        assert!(
+            matches!(r.status, SqpStatus::EvaluationError(_)),
+            "{:?}",
+            r.status
+        );
     }
 }
