@@ -145,3 +145,110 @@ fn non_convergence_exits_1_with_the_status() {
         "best iterate is returned"
     );
 }
+
+#[test]
+fn pseudospectral_csv_has_nodes_and_both_control_forms_and_flies_to_the_target() {
+    let spec = tmp("ps.toml");
+    std::fs::write(
+        &spec,
+        "[body]\ninertia = [1.0, 1.0, 1.0]\ntorque_max = [1.0, 1.0, 1.0]\n[boundary]\nq0 = [0.0, 0.0, 0.0, 1.0]\nqf = [0.0, 0.0, 1.0, 0.0]\n[method]\nname = \"pseudospectral\"\nnodes = 20\npoints = 25\nfeasibility = \"points\"\n",
+    )
+    .unwrap();
+    let (csv, dense, json) = (tmp("ps.csv"), tmp("ps_dense.csv"), tmp("ps.json"));
+    let run = |extra: &[&str]| {
+        let mut args = vec!["solve", spec.to_str().unwrap()];
+        args.extend_from_slice(extra);
+        idvd().args(&args).output().unwrap()
+    };
+    let out = run(&[
+        "--csv",
+        csv.to_str().unwrap(),
+        "--json",
+        json.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // progress goes to stderr unless --quiet
+    assert!(String::from_utf8_lossy(&out.stderr).contains("iter"));
+    let quiet = run(&["--quiet"]);
+    assert!(quiet.status.success() && quiet.stderr.is_empty() && quiet.stdout.is_empty());
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(summary["method"], "pseudospectral");
+    assert_eq!(summary["nodes"], 20);
+    let tf = summary["tf"].as_f64().unwrap();
+    assert!((tf - 3.2431).abs() < 0.01, "t_f = {tf}");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "t,tau,lambda,q1,q2,q3,q4,wx,wy,wz,Tx,Ty,Tz,Tx_linear,Ty_linear,Tz_linear"
+    );
+    // t = 0, the 20 nodes, t_f
+    assert_eq!(lines.count(), 22);
+    // dense samples of the Lagrange controls, integrated forward
+    let out = run(&[
+        "--csv",
+        dense.to_str().unwrap(),
+        "--samples",
+        "2001",
+        "--quiet",
+    ]);
+    assert!(out.status.success());
+    let rows: Vec<Vec<f64>> = std::fs::read_to_string(&dense)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    let body = idvd::attitude::RigidBody::principal([1.0; 3]).unwrap();
+    let torque = |t: f64| {
+        let i = rows.partition_point(|r| r[0] <= t).clamp(1, rows.len() - 1);
+        let s = ((t - rows[i - 1][0]) / (rows[i][0] - rows[i - 1][0])).clamp(0.0, 1.0);
+        [10, 11, 12].map(|k| rows[i - 1][k] * (1.0 - s) + rows[i][k] * s)
+    };
+    let mut x = rows[0][3..10].to_vec();
+    for w in rows.windows(2) {
+        x = idvd::core::integrate::integrate(
+            |t, x, dx| body.state_derivative(x, torque(t), dx),
+            w[0][0],
+            &x,
+            w[1][0],
+            Default::default(),
+        )
+        .unwrap();
+    }
+    // q_f = [0, 0, 1, 0] up to sign
+    let err_deg = 2.0 * x[2].abs().min(1.0).acos().to_degrees();
+    assert!(err_deg < 0.05, "attitude error {err_deg} deg");
+    assert!(x[4..7].iter().all(|w| w.abs() < 1e-3), "{x:?}");
+    // the clipped linear controls stay within the bound
+    assert!(rows
+        .iter()
+        .all(|r| r[13..16].iter().all(|t| t.abs() <= 1.0 + 1e-12)));
+}
+
+#[test]
+fn bad_pseudospectral_keys_exit_2() {
+    let spec = tmp("ps_bad.toml");
+    for (bad, key) in [
+        ("collocation = \"chebyshev\"", "method.collocation"),
+        ("nodes = 2", "method.nodes"),
+        ("start = \"random\"", "method.start"),
+    ] {
+        std::fs::write(
+            &spec,
+            format!("[body]\ninertia = [1.0, 1.0, 1.0]\ntorque_max = [1.0, 1.0, 1.0]\n[boundary]\nq0 = [0.0, 0.0, 0.0, 1.0]\nqf = [0.0, 0.0, 1.0, 0.0]\n[method]\nname = \"pseudospectral\"\n{bad}\n"),
+        )
+        .unwrap();
+        let out = idvd()
+            .args(["solve", spec.to_str().unwrap()])
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "{bad}");
+        assert!(String::from_utf8_lossy(&out.stderr).contains(key), "{bad}");
+    }
+}

@@ -4,7 +4,10 @@
 //! (objective, equalities, inequalities, bounds, Jacobian rows of a working set), a
 //! line-search [`Sqp`] method with damped BFGS and an l1 merit function, and two QP
 //! backends behind [`QpSolver`]: the dense dual active-set method of Goldfarb & Idnani
-//! and Clarabel's interior point.
+//! and Clarabel's interior point. For large sparse problems: [`SparseNlp`] (sparse Jacobian,
+//! element-block Lagrangian Hessian) and [`SparseSqp`] on Clarabel's sparse QPs; and the
+//! direct transcription of an [`OptimalControlProblem`] by the Gauss pseudospectral method
+//! ([`Pseudospectral`], with a Radau variant) built on them.
 //!
 //! ```
 //! use nalgebra::DMatrix;

@@ -1,0 +1,58 @@
+//! Gauss pseudospectral reference solves (the paper's GPOPS rows), from the IDVD warm start
+//! (order 5, 25 points, computed once outside the timing). The default 100-node solve goes
+//! through a 25-node solve and carries its costates over; the cold 100-node solve from the
+//! IDVD guess is the baseline measured in the same run.
+//!
+//! `cargo bench --bench reference`
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
+use idvd::attitude::slew::{solve, Feasibility, SlewSettings};
+use idvd::attitude::time_optimal::{self, Guess, ReferenceSettings};
+use idvd::reproduce::{COARSE_NODES, PAPER};
+
+fn bench(c: &mut Criterion) {
+    let mut g = c.benchmark_group("gauss_ps");
+    g.sample_size(10);
+    for case in [&PAPER[0], &PAPER[4]] {
+        let m = case.maneuver();
+        let warm = solve(
+            &m,
+            &SlewSettings {
+                points: 25,
+                feasibility: Feasibility::Points,
+                ..SlewSettings::default()
+            },
+        )
+        .unwrap();
+        let guess = Guess::idvd(&warm, 400).unwrap();
+        let nodes: &[usize] = if case.table == 2 {
+            &[25, 50, 100]
+        } else {
+            &[100]
+        };
+        for &n in nodes {
+            let s = ReferenceSettings {
+                nodes: n,
+                coarse_nodes: (n > COARSE_NODES).then_some(COARSE_NODES),
+                ..ReferenceSettings::default()
+            };
+            g.bench_with_input(
+                BenchmarkId::new(format!("table{}", case.table), n),
+                &s,
+                |b, s| b.iter(|| time_optimal::solve(&m, &guess, s, None).unwrap().tf),
+            );
+        }
+        if case.table == 2 {
+            let cold = ReferenceSettings {
+                nodes: 100,
+                ..ReferenceSettings::default()
+            };
+            g.bench_with_input(BenchmarkId::new("table2_cold", 100), &cold, |b, s| {
+                b.iter(|| time_optimal::solve(&m, &guess, s, None).unwrap().tf)
+            });
+        }
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
