@@ -11,6 +11,28 @@ fn tmp(name: &str) -> std::path::PathBuf {
     d.join(name)
 }
 
+/// Integrate the dynamics from the first CSV row (`q` and `omega` in columns 3..10) under
+/// the piecewise-linear interpolation of the torque columns `cols`; the final state.
+fn fly_csv(body: &idvd::attitude::RigidBody, rows: &[Vec<f64>], cols: [usize; 3]) -> Vec<f64> {
+    let torque = |t: f64| {
+        let i = rows.partition_point(|r| r[0] <= t).clamp(1, rows.len() - 1);
+        let s = ((t - rows[i - 1][0]) / (rows[i][0] - rows[i - 1][0])).clamp(0.0, 1.0);
+        cols.map(|k| rows[i - 1][k] * (1.0 - s) + rows[i][k] * s)
+    };
+    let mut x = rows[0][3..10].to_vec();
+    for w in rows.windows(2) {
+        x = idvd::core::integrate::integrate(
+            |t, x, dx| body.state_derivative(x, torque(t), dx),
+            w[0][0],
+            &x,
+            w[1][0],
+            Default::default(),
+        )
+        .unwrap();
+    }
+    x
+}
+
 #[test]
 fn solve_writes_csv_and_json_consistent_with_the_dynamics() {
     let spec = tmp("t.toml");
@@ -76,22 +98,7 @@ fn solve_writes_csv_and_json_consistent_with_the_dynamics() {
         .all(|r| r[13..16].iter().all(|t| t.abs() <= 1.0 + 1e-6)));
     // independent forward integration of the CSV torque (piecewise linear)
     let body = idvd::attitude::RigidBody::principal([3.0, 1.0, 2.0]).unwrap();
-    let torque = |t: f64| {
-        let i = rows.partition_point(|r| r[0] <= t).clamp(1, rows.len() - 1);
-        let s = ((t - rows[i - 1][0]) / (rows[i][0] - rows[i - 1][0])).clamp(0.0, 1.0);
-        [13, 14, 15].map(|k| rows[i - 1][k] * (1.0 - s) + rows[i][k] * s)
-    };
-    let mut x = rows[0][3..10].to_vec();
-    for w in rows.windows(2) {
-        x = idvd::core::integrate::integrate(
-            |t, x, dx| body.state_derivative(x, torque(t), dx),
-            w[0][0],
-            &x,
-            w[1][0],
-            Default::default(),
-        )
-        .unwrap();
-    }
+    let x = fly_csv(&body, &rows, [13, 14, 15]);
     let h = std::f64::consts::FRAC_PI_4;
     let dot = (x[2] * h.sin() + x[3] * h.cos()).abs().min(1.0);
     let err_deg = 2.0 * dot.acos().to_degrees();
@@ -205,22 +212,7 @@ fn pseudospectral_csv_has_nodes_and_both_control_forms_and_flies_to_the_target()
         .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
         .collect();
     let body = idvd::attitude::RigidBody::principal([1.0; 3]).unwrap();
-    let torque = |t: f64| {
-        let i = rows.partition_point(|r| r[0] <= t).clamp(1, rows.len() - 1);
-        let s = ((t - rows[i - 1][0]) / (rows[i][0] - rows[i - 1][0])).clamp(0.0, 1.0);
-        [10, 11, 12].map(|k| rows[i - 1][k] * (1.0 - s) + rows[i][k] * s)
-    };
-    let mut x = rows[0][3..10].to_vec();
-    for w in rows.windows(2) {
-        x = idvd::core::integrate::integrate(
-            |t, x, dx| body.state_derivative(x, torque(t), dx),
-            w[0][0],
-            &x,
-            w[1][0],
-            Default::default(),
-        )
-        .unwrap();
-    }
+    let x = fly_csv(&body, &rows, [10, 11, 12]);
     // q_f = [0, 0, 1, 0] up to sign
     let err_deg = 2.0 * x[2].abs().min(1.0).acos().to_degrees();
     assert!(err_deg < 0.05, "attitude error {err_deg} deg");

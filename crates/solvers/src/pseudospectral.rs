@@ -34,6 +34,28 @@ use nalgebra::{Const, U1};
 use num_dual::{Derivative, Dual2SVec64, DualSVec64};
 use serde::{Deserialize, Serialize};
 
+/// `values` as first-order duals seeded with unit derivatives `e_0, e_1, ...`.
+fn seed<const N: usize>(values: impl Iterator<Item = f64>) -> Vec<DualSVec64<N>> {
+    values
+        .enumerate()
+        .map(|(i, v)| DualSVec64::<N>::new(v, Derivative::derivative_generic(Const::<N>, U1, i)))
+        .collect()
+}
+
+/// `values` as second-order duals seeded with unit first derivatives.
+fn seed2<const N: usize>(values: impl Iterator<Item = f64>) -> Vec<Dual2SVec64<N>> {
+    values
+        .enumerate()
+        .map(|(i, v)| {
+            Dual2SVec64::<N>::new(
+                v,
+                Derivative::derivative_generic(U1, Const::<N>, i),
+                Derivative::none(),
+            )
+        })
+        .collect()
+}
+
 /// Call `$f::<N>` with the smallest instantiated dual size `N >= $n`.
 macro_rules! dispatch {
     ($n:expr, $self:ident . $f:ident :: <N> ( $($arg:expr),* )) => {
@@ -279,15 +301,12 @@ impl<'a, P: OptimalControlProblem> PseudospectralNlp<'a, P> {
         let nz = self.nx + self.nu;
         (0..self.nodes())
             .map(|k| {
-                let z: Vec<DualSVec64<N>> = self
-                    .node_state(x, k)
-                    .iter()
-                    .chain(self.node_control(x, k))
-                    .enumerate()
-                    .map(|(i, &v)| {
-                        DualSVec64::<N>::new(v, Derivative::derivative_generic(Const::<N>, U1, i))
-                    })
-                    .collect();
+                let z: Vec<DualSVec64<N>> = seed(
+                    self.node_state(x, k)
+                        .iter()
+                        .chain(self.node_control(x, k))
+                        .copied(),
+                );
                 let mut dx = vec![DualSVec64::<N>::from(0.0); self.nx];
                 self.problem.dynamics(&z[..self.nx], &z[self.nx..], &mut dx);
                 let mut jac = vec![0.0; self.nx * nz];
@@ -311,19 +330,12 @@ impl<'a, P: OptimalControlProblem> PseudospectralNlp<'a, P> {
         s: &[f64],
     ) -> (Vec<f64>, Vec<f64>) {
         let nz = self.nx + self.nu;
-        let z: Vec<Dual2SVec64<N>> = self
-            .node_state(x, k)
-            .iter()
-            .chain(self.node_control(x, k))
-            .enumerate()
-            .map(|(i, &v)| {
-                Dual2SVec64::<N>::new(
-                    v,
-                    Derivative::derivative_generic(U1, Const::<N>, i),
-                    Derivative::none(),
-                )
-            })
-            .collect();
+        let z: Vec<Dual2SVec64<N>> = seed2(
+            self.node_state(x, k)
+                .iter()
+                .chain(self.node_control(x, k))
+                .copied(),
+        );
         let mut dx = vec![Dual2SVec64::<N>::from(0.0); self.nx];
         self.problem.dynamics(&z[..self.nx], &z[self.nx..], &mut dx);
         let mut phi = Dual2SVec64::<N>::from(0.0);
@@ -344,13 +356,7 @@ impl<'a, P: OptimalControlProblem> PseudospectralNlp<'a, P> {
 
     /// `psi(X_f)` and its Jacobian (row-major `nf x nx`).
     fn final_jacobian_n<const N: usize>(&self, xf: &[f64]) -> (Vec<f64>, Vec<f64>) {
-        let z: Vec<DualSVec64<N>> = xf
-            .iter()
-            .enumerate()
-            .map(|(i, &v)| {
-                DualSVec64::<N>::new(v, Derivative::derivative_generic(Const::<N>, U1, i))
-            })
-            .collect();
+        let z: Vec<DualSVec64<N>> = seed(xf.iter().copied());
         let mut r = vec![DualSVec64::<N>::from(0.0); self.nf];
         self.problem.final_residual(&z, &mut r);
         let mut jac = vec![0.0; self.nf * self.nx];
@@ -363,17 +369,7 @@ impl<'a, P: OptimalControlProblem> PseudospectralNlp<'a, P> {
 
     /// Hessian of `nu . psi(X_f)` (row-major `nx x nx`).
     fn final_hessian_n<const N: usize>(&self, xf: &[f64], nu: &[f64]) -> Vec<f64> {
-        let z: Vec<Dual2SVec64<N>> = xf
-            .iter()
-            .enumerate()
-            .map(|(i, &v)| {
-                Dual2SVec64::<N>::new(
-                    v,
-                    Derivative::derivative_generic(U1, Const::<N>, i),
-                    Derivative::none(),
-                )
-            })
-            .collect();
+        let z: Vec<Dual2SVec64<N>> = seed2(xf.iter().copied());
         let mut r = vec![Dual2SVec64::<N>::from(0.0); self.nf];
         self.problem.final_residual(&z, &mut r);
         let mut phi = Dual2SVec64::<N>::from(0.0);
