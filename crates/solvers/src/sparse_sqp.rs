@@ -76,6 +76,8 @@ pub struct SparseSqpSettings {
     pub acceptable_change: f64,
     /// Acceptable stop: largest scaled stationarity.
     pub acceptable_tol: f64,
+    /// Acceptable stop: largest constraint violation.
+    pub acceptable_feas_tol: f64,
 }
 
 impl Default for SparseSqpSettings {
@@ -93,6 +95,7 @@ impl Default for SparseSqpSettings {
             acceptable_window: 5,
             acceptable_change: 1e-8,
             acceptable_tol: 1e-3,
+            acceptable_feas_tol: 1e-6,
         }
     }
 }
@@ -524,9 +527,9 @@ impl SparseSqp {
             let converged = kkt.feasibility <= s.feas_tol
                 && ((kkt.stationarity <= s.tol && kkt.complementarity <= s.tol)
                     || step <= 1e-13 * (1.0 + xnorm));
-            // IPOPT's "acceptable" level: feasible, nearly stationary, and the objective
-            // no longer moving (degenerate problems, e.g. singular arcs, converge only
-            // linearly); reported as its own status.
+            // IPOPT's "acceptable" level: feasible to `acceptable_feas_tol`, nearly
+            // stationary, and the objective no longer moving (degenerate problems, e.g.
+            // singular arcs, converge only linearly); reported as its own status.
             history.push(pt.f);
             let window = s.acceptable_window;
             let stagnant = window > 0
@@ -535,7 +538,7 @@ impl SparseSqp {
                     <= s.acceptable_change * (1.0 + pt.f.abs());
             if !converged
                 && stagnant
-                && kkt.feasibility <= s.feas_tol
+                && kkt.feasibility <= s.acceptable_feas_tol
                 && kkt.stationarity <= s.acceptable_tol
             {
                 return finish(
