@@ -5,7 +5,6 @@
 //!
 //! `cargo bench --bench reference`
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use idvd::attitude::slew::{solve, Feasibility, SlewSettings};
 use idvd::attitude::time_optimal::{self, Guess, ReferenceSettings};
 use idvd::reproduce::{COARSE_NODES, PAPER};
 
@@ -14,16 +13,7 @@ fn bench(c: &mut Criterion) {
     g.sample_size(10);
     for case in [&PAPER[0], &PAPER[4]] {
         let m = case.maneuver();
-        let warm = solve(
-            &m,
-            &SlewSettings {
-                points: 25,
-                feasibility: Feasibility::Points,
-                ..SlewSettings::default()
-            },
-        )
-        .unwrap();
-        let guess = Guess::idvd(&warm, 400).unwrap();
+        let guess = Guess::idvd_default(&m).unwrap();
         let nodes: &[usize] = if case.table == 2 {
             &[25, 50, 100]
         } else {

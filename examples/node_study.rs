@@ -4,7 +4,6 @@
 //! integration of each control interpolant (Lagrange; clipped piecewise linear).
 //!
 //! `cargo run --release --example node_study [-- 25 50 100 200]`
-use idvd::attitude::slew::{solve, Feasibility, SlewSettings};
 use idvd::attitude::time_optimal::{self, Guess, ReferenceSettings};
 use idvd::reproduce::{COARSE_NODES, PAPER};
 
@@ -21,16 +20,7 @@ fn main() {
         }
     };
     let m = PAPER[0].maneuver();
-    let warm = solve(
-        &m,
-        &SlewSettings {
-            points: 25,
-            feasibility: Feasibility::Points,
-            ..SlewSettings::default()
-        },
-    )
-    .expect("IDVD warm start");
-    let guess = Guess::idvd(&warm, 400).expect("guess");
+    let guess = Guess::idvd_default(&m).expect("IDVD warm start");
     println!("| nodes | t_f | status | SQP iterations | solve (s) | Lagrange overshoot | error Lagrange (deg) | rate error Lagrange (rad/s) | error clipped linear (deg) | rate error clipped linear (rad/s) |");
     println!("|---|---|---|---|---|---|---|---|---|---|");
     for n in nodes {

@@ -1,6 +1,6 @@
 //! The Gauss pseudospectral reference: the true minimum-time slews, checked by forward
 //! integration, the eigenaxis trap, typed errors, and a random robustness sample.
-use idvd::attitude::slew::{solve, Feasibility, Maneuver, SlewSettings};
+use idvd::attitude::slew::Maneuver;
 use idvd::attitude::time_optimal::{self, Guess, ReferenceSettings, TimeOptimalSlew};
 use idvd::attitude::{Quat, RigidBody, TorqueBounds};
 use idvd::solvers::{Collocation, OptimalControlProblem, Pseudospectral};
@@ -18,16 +18,7 @@ fn case1_180() -> Maneuver {
 }
 
 fn idvd_guess(m: &Maneuver) -> Guess {
-    let s = solve(
-        m,
-        &SlewSettings {
-            points: 25,
-            feasibility: Feasibility::Points,
-            ..SlewSettings::default()
-        },
-    )
-    .unwrap();
-    Guess::idvd(&s, 400).unwrap()
+    Guess::idvd_default(m).unwrap()
 }
 
 fn settings(nodes: usize) -> ReferenceSettings {

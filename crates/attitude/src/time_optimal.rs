@@ -157,6 +157,20 @@ impl Guess {
         })
     }
 
+    /// The default warm start: the IDVD solution (order 5, Eq. 20, 25 points, the paper's
+    /// setting) of `m`, resampled at 400 points.
+    pub fn idvd_default(m: &Maneuver) -> Result<Self, AttitudeError> {
+        let s = crate::slew::solve(
+            m,
+            &crate::slew::SlewSettings {
+                points: 25,
+                feasibility: crate::slew::Feasibility::Points,
+                ..crate::slew::SlewSettings::default()
+            },
+        )?;
+        Self::idvd(&s, 400)
+    }
+
     /// Guessed final time.
     pub fn tf(&self) -> f64 {
         self.samples.final_time()
