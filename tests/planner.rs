@@ -259,3 +259,32 @@ fn arbitrary_axes_angles_inertias_and_rates() {
         }
     }
 }
+
+/// The independent starts run on several threads; the answer does not depend on how many.
+#[test]
+fn the_result_does_not_depend_on_the_thread_count() {
+    let m = PAPER[4].maneuver();
+    let one = solve(
+        &m,
+        &SlewSettings {
+            threads: 1,
+            ..settings(5, 50, Feasibility::Continuous)
+        },
+    )
+    .unwrap();
+    let two = solve(
+        &m,
+        &SlewSettings {
+            threads: 2,
+            ..settings(5, 50, Feasibility::Continuous)
+        },
+    )
+    .unwrap();
+    assert_eq!(one.decision, two.decision);
+    assert_eq!(one.taus, two.taus);
+    assert_eq!(
+        (one.best_start, one.iterations),
+        (two.best_start, two.iterations)
+    );
+    assert!(one.dense_violation <= 1e-6, "{}", one.dense_violation);
+}

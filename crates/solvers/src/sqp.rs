@@ -246,6 +246,15 @@ fn positive_definite(h: DMatrix<f64>, rel: f64) -> DMatrix<f64> {
 /// `B` with its eigenvalues raised to at least `rel` times the largest one.
 fn clamp_spectrum(b: DMatrix<f64>, rel: f64) -> DMatrix<f64> {
     let n = b.nrows();
+    // cheap exit: `B - rel |B|_F I` positive definite means every eigenvalue is already above
+    // `rel * lambda_max` (`|B|_F >= lambda_max`), so the clamp would change nothing
+    let fro = b.norm();
+    if fro.is_finite() && fro > 0.0 {
+        let shifted = &b - DMatrix::<f64>::identity(n, n) * (rel * fro);
+        if shifted.cholesky().is_some() {
+            return b;
+        }
+    }
     let eig = b.symmetric_eigen();
     let top = eig.eigenvalues.amax();
     if !top.is_finite() || top <= 0.0 {

@@ -12,23 +12,35 @@
 //! solver stays on it. The planner therefore runs deterministic starts (see [`starts()`]):
 //! seeded symmetry-breaking boundary accelerations with the speed scaled to the torque bound,
 //! plus the paper's guess when the boundary rates are not zero. Every start gets
-//! [`SlewSettings::explore_iterations`] SQP iterations; the [`SlewSettings::polish`] most
-//! promising continue to convergence, and the best converged one is returned with the number
-//! of starts and the winner. The SQP works on scaled variables (accelerations by `T/I`,
-//! jerks by a rise time, the speed law by `1/(2 phi)`).
+//! [`SlewSettings::explore_iterations`] SQP iterations on a 25-point grid; the
+//! [`SlewSettings::polish`] most promising continue on that grid to a loose tolerance; the best
+//! of them (and every branch within 0.2 % of it) is then solved on the evaluation points from
+//! its coarse solution and quasi-Newton Hessian, and the best converged one is returned with
+//! the number of starts and the winner. Independent starts run on [`SlewSettings::threads`]
+//! threads; the result does not depend on the thread count. The SQP works on scaled variables
+//! (accelerations by `T/I`, jerks by a rise time, the speed law by `1/(2 phi)`).
 //!
 //! **Feasibility.** [`Feasibility::Points`] is the paper's setting: the bound holds at the
 //! evaluation points only, and the continuous torque overshoots between them.
-//! [`Feasibility::Continuous`] adds the continuous maxima of every violated torque
-//! component on a dense grid as evaluation points and re-solves (an exchange method for
-//! the semi-infinite constraint) until the dense grid is within the bound to 1e-6.
+//! [`Feasibility::Continuous`] finds the continuous maxima of every torque series (axis and
+//! side) on a dense grid, refined by Brent's method, and gives each near-active one a
+//! moving-maximum row ([`Bracket`]): the smallest slack of that series within one grid
+//! spacing, re-located at every evaluation, with the partial gradient at the maximiser
+//! (envelope theorem). The maxima of the coarse winner seed these rows before the fine solve;
+//! exchange rounds re-check the dense grid and add rows (or fixed points) until it is within
+//! the bound to 1e-7. A fixed added point only bounds the torque where the maximum was, and
+//! the maximum moves with the solution (the exchange then converges linearly, about 4x per
+//! round); a moving row follows it, so one round usually suffices.
+mod extremum;
 mod fast;
 mod problem;
 mod starts;
 pub use starts::starts;
 
+use problem::Profile;
 pub use problem::{
-    curve_from_parts, curve_of, torque_with_basis, Layout, SlewNlp, LAMBDA_MARGIN, MAX_FREE,
+    curve_from_parts, curve_of, torque_with_basis, Bracket, Layout, SlewNlp, LAMBDA_MARGIN,
+    MAX_FREE,
 };
 
 use crate::bernstein::cumulative;
@@ -163,6 +175,9 @@ pub struct SlewSettings {
     /// Extra starting points (full decision vectors, e.g. a solution at fewer points),
     /// tried before the generated ones.
     pub warm_starts: Vec<Vec<f64>>,
+    /// Threads the independent starts run on (0: the machine's available parallelism).
+    /// The result does not depend on it: every start is solved the same way.
+    pub threads: usize,
 }
 
 impl Default for SlewSettings {
@@ -183,6 +198,7 @@ impl Default for SlewSettings {
             polish: 4,
             paper_guess: false,
             warm_starts: vec![],
+            threads: 0,
         }
     }
 }
@@ -256,33 +272,72 @@ impl SlewSolution {
     }
 }
 
-/// Per-axis max `|T|` and the largest relative violation of the bounds over `taus`.
+/// Relative violation of the torque bounds (positive outside, `max` over the axes).
+fn violation(m: &Maneuver, t: [f64; 3]) -> f64 {
+    (0..3)
+        .map(|i| {
+            ((t[i] - m.bounds.max[i]) / m.bounds.max[i])
+                .max((m.bounds.min[i] - t[i]) / -m.bounds.min[i])
+        })
+        .fold(f64::NEG_INFINITY, f64::max)
+}
+
+/// Per-axis max `|T|`, the largest relative violation of the bounds (0 when within) and the
+/// violation at every point of `taus` (with their cumulative bases when given).
 fn torque_stats(
     m: &Maneuver,
-    law: SpeedLawKind,
-    p: &[f64],
-    curve: &QuatBezier<f64>,
-    order: usize,
+    profile: &Profile,
     taus: &[f64],
+    bases: Option<&[Vec<[f64; 4]>]>,
 ) -> ([f64; 3], f64, Vec<f64>) {
     let mut mx = [0.0f64; 3];
     let mut worst = 0.0f64;
     let mut viol = Vec::with_capacity(taus.len());
-    for &tau in taus {
-        let t = torque_with_basis(m, law, p, curve, tau, &cumulative(order, tau));
-        let mut v = f64::NEG_INFINITY;
+    for (j, &tau) in taus.iter().enumerate() {
+        let t = match bases {
+            Some(b) => profile.torque_with_basis(tau, &b[j]),
+            None => profile.torque(tau),
+        };
         for i in 0..3 {
             mx[i] = mx[i].max(t[i].abs());
-            v = v
-                .max((t[i] - m.bounds.max[i]) / m.bounds.max[i])
-                .max((m.bounds.min[i] - t[i]) / -m.bounds.min[i]);
         }
+        let v = violation(m, t);
         worst = worst.max(v);
         viol.push(v);
     }
     (mx, worst.max(0.0), viol)
 }
 
+/// `f` over `items` on up to `threads` scoped threads, results in the order of `items`.
+fn par_map<I: Sync, R: Send>(threads: usize, items: &[I], f: impl Fn(&I) -> R + Sync) -> Vec<R> {
+    let threads = threads.clamp(1, items.len().max(1));
+    if threads == 1 {
+        return items.iter().map(f).collect();
+    }
+    let f = &f;
+    let mut out: Vec<Option<R>> = (0..items.len()).map(|_| None).collect();
+    std::thread::scope(|scope| {
+        let handles: Vec<_> = (0..threads)
+            .map(|t| {
+                scope.spawn(move || {
+                    (t..items.len())
+                        .step_by(threads)
+                        .map(|i| (i, f(&items[i])))
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        for h in handles {
+            // a panicking start is a bug: re-raise it on the caller's thread
+            for (i, r) in h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)) {
+                out[i] = Some(r);
+            }
+        }
+    });
+    out.into_iter().flatten().collect()
+}
+
+#[derive(Clone)]
 struct Run {
     violation: f64,
     hessian: Vec<f64>,
@@ -300,19 +355,20 @@ fn run_sqp(
     settings: &SqpSettings,
     qp: QpBackend,
 ) -> Run {
-    run_sqp_from(m, layout, taus, x0, None, settings, qp)
+    run_sqp_from(m, layout, (taus, &[]), x0, None, settings, qp)
 }
 
+/// One SQP solve on the grid `rows.0` with the moving-maximum rows `rows.1`.
 fn run_sqp_from(
     m: &Maneuver,
     layout: &Layout,
-    taus: &[f64],
+    rows: (&[f64], &[Bracket]),
     x0: &[f64],
     hessian: Option<&[f64]>,
     settings: &SqpSettings,
     qp: QpBackend,
 ) -> Run {
-    let mut nlp = SlewNlp::new(m, layout, taus.to_vec());
+    let mut nlp = SlewNlp::new(m, layout, rows.0.to_vec()).with_brackets(rows.1.to_vec());
     let scale = variable_scale(m, layout);
     let mut scaled = Scaled {
         inner: &mut nlp,
@@ -366,6 +422,23 @@ fn variable_scale(m: &Maneuver, layout: &Layout) -> Vec<f64> {
 
 /// Evaluation points of the exploration stage.
 const EXPLORE_POINTS: usize = 25;
+
+/// Relative violation of the torque bound the continuous mode accepts on its dense grid
+/// (refined at the maxima).
+const CONTINUOUS_TOL: f64 = 1e-7;
+/// Maxima within this relative slack of the bound get a moving-maximum row.
+const NEAR_ACTIVE: f64 = 1e-3;
+/// Exchange rounds of the continuous mode.
+const MAX_ROUNDS: usize = 12;
+
+/// Optimality tolerance of the coarse polish.
+const COARSE_TOL: f64 = 1e-6;
+/// Iteration limit of the coarse polish.
+const COARSE_MAX_ITER: usize = 200;
+
+/// Coarse-grid branches within this relative `t_f` of the coarse winner are also solved on
+/// the evaluation points.
+const REFINE_MARGIN: f64 = 2e-3;
 
 /// Rise time of the boundary jerk, as a fraction of the eigenaxis half-slew time.
 const JERK_RISE: f64 = 0.1;
@@ -448,6 +521,12 @@ pub fn solve(m: &Maneuver, s: &SlewSettings) -> Result<SlewSolution, AttitudeErr
         },
         ..s.sqp.clone()
     };
+    // the coarse polish only ranks branches and warm-starts the fine solve
+    let coarse_sqp = SqpSettings {
+        tol: s.sqp.tol.max(COARSE_TOL),
+        max_iter: polish_sqp.max_iter.min(COARSE_MAX_ITER),
+        ..polish_sqp.clone()
+    };
     let mut cands: Vec<(usize, Run)> = Vec::new();
     // exploration on a coarse grid (the ranking barely depends on N), polishing on `taus`
     let coarse = if s.explore_iterations > 0 {
@@ -455,60 +534,100 @@ pub fn solve(m: &Maneuver, s: &SlewSettings) -> Result<SlewSolution, AttitudeErr
     } else {
         taus.clone()
     };
-    for (i, x0) in start_points.iter().enumerate() {
-        let run = run_sqp(m, &layout, &coarse, x0, &explore, s.qp);
+    let threads = match s.threads {
+        0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
+        t => t,
+    };
+    let explored = par_map(threads, &start_points, |x0| {
+        run_sqp(m, &layout, &coarse, x0, &explore, s.qp)
+    });
+    for (i, run) in explored.into_iter().enumerate() {
         iterations += run.iterations;
         cands.push((i, run));
     }
     cands.sort_by(|a, b| rank(&a.1).total_cmp(&rank(&b.1)));
+    // polish the most promising to convergence on the coarse grid (warm quasi-Newton model)
+    cands.truncate(s.polish.max(1));
+    let mut polished: Vec<(usize, Run)> = par_map(threads, &cands, |(i, run)| {
+        if run.status.is_converged() {
+            return (*i, run.clone());
+        }
+        let mut r = run_sqp_from(
+            m,
+            &layout,
+            (&coarse, &[]),
+            &run.x,
+            Some(&run.hessian),
+            &coarse_sqp,
+            s.qp,
+        );
+        r.iterations += run.iterations;
+        (*i, r)
+    });
+    // (the explored iterations are counted again inside the polished runs)
+    iterations = iterations + polished.iter().map(|c| c.1.iterations).sum::<usize>()
+        - cands.iter().map(|c| c.1.iterations).sum::<usize>();
+    // feasible runs by t_f, converged or not (a loose polish may stop short on the best branch)
+    polished.sort_by(|a, b| rank(&a.1).total_cmp(&rank(&b.1)));
+    // then on the evaluation points: the coarse winner and every branch within
+    // `REFINE_MARGIN` of it (the ranking of close branches can change with the grid)
+    let lead = polished.first().map(|c| c.1.f).unwrap_or(f64::NAN);
+    let mut k = 0;
+    polished.retain(|(_, run)| {
+        k += 1;
+        k == 1 || (run.violation <= 1e-6 && run.f <= lead * (1.0 + REFINE_MARGIN))
+    });
+    let dense = linspace(s.dense_factor.max(1) * (s.points - 1) + 1);
+    let grid = DenseGrid {
+        basis: dense.iter().map(|&t| cumulative(s.order, t)).collect(),
+        taus: dense,
+        spacing: 1.0 / (s.points - 1) as f64,
+    };
+    // continuous mode: the near-active maxima of the coarse winner seed the moving rows of
+    // the fine solve (they move by much less than a grid spacing between the grids)
+    let mut brackets: Vec<Bracket> = Vec::new();
+    if s.feasibility == Feasibility::Continuous {
+        if let Some((_, run)) = polished.first() {
+            let mut none = taus.clone();
+            exchange(m, &layout, &run.x, &grid, &mut none, &mut brackets)?;
+        }
+    }
+    // (on the coarse grid itself this continues the loose polish to the full tolerance)
+    let fine: Vec<(usize, Run)> = par_map(threads, &polished, |(i, run)| {
+        let r = run_sqp_from(
+            m,
+            &layout,
+            (&taus, &brackets),
+            &run.x,
+            Some(&run.hessian),
+            &polish_sqp,
+            s.qp,
+        );
+        (*i, r)
+    })
+    .into_iter()
+    .inspect(|(_, r)| iterations += r.iterations)
+    .collect();
     let mut best: Option<(usize, Run)> = None;
-    for (i, run) in cands.into_iter().take(s.polish.max(1)) {
-        let run = if run.status.is_converged() && coarse.len() == taus.len() {
-            run
-        } else {
-            let r = run_sqp(m, &layout, &taus, &run.x, &polish_sqp, s.qp);
-            iterations += r.iterations;
-            r
-        };
+    for (i, run) in fine {
         if best.as_ref().is_none_or(|(_, b)| better(&run, b)) {
             best = Some((i, run));
         }
     }
     let (best_start, mut run) =
         best.ok_or_else(|| AttitudeError::Unmatchable("no start".into()))?;
-    let dense = linspace(s.dense_factor.max(1) * (s.points - 1) + 1);
     let mut refinements = 0;
     if s.feasibility == Feasibility::Continuous {
-        for _ in 0..12 {
-            let full = layout.full(&run.x);
-            let p = layout.law_params(&full).to_vec();
-            let curve = curve_of(m, &layout, &full)?;
-            let (_, _, viol) = torque_stats(m, layout.law, &p, &curve, s.order, &dense);
-            // continuous maxima of the violation near every local maximum of the dense grid;
-            // once any violates, all near-active ones join (the active set moves together)
-            let maxima = continuous_maxima(&viol, &dense, |tau| {
-                torque_stats(m, layout.law, &p, &curve, s.order, &[tau]).2[0]
-            });
-            let worst = maxima.iter().map(|c| c.1).fold(0.0f64, f64::max);
-            let mut added = false;
-            if worst > 1e-7 {
-                for (t, v) in maxima {
-                    if v > -1e-3 && !taus.iter().any(|&x| (x - t).abs() < 1e-9) {
-                        taus.push(t);
-                        added = true;
-                    }
-                }
-            }
-            if !added {
+        for _ in 0..MAX_ROUNDS {
+            if !exchange(m, &layout, &run.x, &grid, &mut taus, &mut brackets)? {
                 break;
             }
-            taus.sort_by(|a, b| a.total_cmp(b));
             refinements += 1;
             // warm start: the previous solution and its quasi-Newton Hessian
             let next = run_sqp_from(
                 m,
                 &layout,
-                &taus,
+                (&taus, &brackets),
                 &run.x.clone(),
                 Some(&run.hessian),
                 &s.sqp,
@@ -521,16 +640,24 @@ pub fn solve(m: &Maneuver, s: &SlewSettings) -> Result<SlewSolution, AttitudeErr
     let full = layout.full(&run.x);
     let p = layout.law_params(&full).to_vec();
     let curve = curve_of(m, &layout, &full)?;
-    let (nodes, _, _) = torque_stats(m, layout.law, &p, &curve, s.order, &taus);
-    let (mut dense_max, _, viol) = torque_stats(m, layout.law, &p, &curve, s.order, &dense);
+    let profile = Profile::new(m, &layout, &full)?;
+    // the maximisers of the moving rows are evaluation points of the returned solution
+    for b in &brackets {
+        let t = profile.min_slack(b).0;
+        if !taus.iter().any(|&x| (x - t).abs() < 1e-12) {
+            taus.push(t);
+        }
+    }
+    taus.sort_by(|a, b| a.total_cmp(b));
+    let (nodes, _, _) = torque_stats(m, &profile, &taus, None);
+    let (mut dense_max, _, viol) = torque_stats(m, &profile, &grid.taus, Some(&grid.basis));
     // the largest violation of the continuous torque: dense grid refined at its local maxima
-    let stat = |tau: f64| torque_stats(m, layout.law, &p, &curve, s.order, &[tau]);
     let mut worst = viol.iter().copied().fold(0.0, f64::max);
-    for (t, v) in continuous_maxima(&viol, &dense, |tau| stat(tau).2[0]) {
+    for (t, v) in continuous_maxima(&viol, &grid.taus, |tau| violation(m, profile.torque(tau))) {
         worst = worst.max(v);
-        let (mx, _, _) = stat(t);
+        let tq = profile.torque(t);
         for i in 0..3 {
-            dense_max[i] = dense_max[i].max(mx[i]);
+            dense_max[i] = dense_max[i].max(tq[i].abs());
         }
     }
     let tf = layout.law.final_time(&p);
@@ -553,6 +680,70 @@ pub fn solve(m: &Maneuver, s: &SlewSettings) -> Result<SlewSolution, AttitudeErr
         maneuver: m.clone(),
         settings: s.clone(),
     })
+}
+
+/// The dense grid of the continuous check and the spacing of the evaluation points.
+struct DenseGrid {
+    taus: Vec<f64>,
+    basis: Vec<Vec<[f64; 4]>>,
+    spacing: f64,
+}
+
+/// One exchange step of the continuous mode at `x`: every near-active continuous maximum of
+/// a torque series not yet inside a bracket of its series gets a moving-maximum row over
+/// +-1 grid spacing (which then tracks the maximum as the solution moves); where brackets
+/// exist but a maximum still violates, it joins `taus` as a fixed point. Returns whether
+/// anything was added (`false`: within [`CONTINUOUS_TOL`] on the refined dense grid).
+fn exchange(
+    m: &Maneuver,
+    layout: &Layout,
+    x: &[f64],
+    grid: &DenseGrid,
+    taus: &mut Vec<f64>,
+    brackets: &mut Vec<Bracket>,
+) -> Result<bool, AttitudeError> {
+    let profile = Profile::new(m, layout, &layout.full(x))?;
+    let slacks: Vec<[f64; 6]> = grid
+        .taus
+        .iter()
+        .zip(&grid.basis)
+        .map(|(&tau, b)| profile.slacks_with_basis(tau, b))
+        .collect();
+    let mut maxima = Vec::new();
+    for series in 0..6 {
+        let viol: Vec<f64> = slacks.iter().map(|v| -v[series]).collect();
+        for (t, v) in continuous_maxima(&viol, &grid.taus, |tau| -profile.slacks(tau)[series]) {
+            maxima.push((series, t, v));
+        }
+    }
+    let worst = maxima.iter().map(|c| c.2).fold(0.0f64, f64::max);
+    if worst <= CONTINUOUS_TOL {
+        return Ok(false);
+    }
+    let mut added = false;
+    for &(series, t, v) in &maxima {
+        let covered = brackets
+            .iter()
+            .any(|b| b.series == series && b.a <= t && t <= b.b);
+        if v > -NEAR_ACTIVE && !covered {
+            brackets.push(Bracket {
+                a: (t - grid.spacing).max(0.0),
+                b: (t + grid.spacing).min(1.0),
+                series,
+            });
+            added = true;
+        }
+    }
+    if !added {
+        for &(_, t, v) in &maxima {
+            if v > CONTINUOUS_TOL && !taus.iter().any(|&x| (x - t).abs() < 1e-9) {
+                taus.push(t);
+                added = true;
+            }
+        }
+        taus.sort_by(|a, b| a.total_cmp(b));
+    }
+    Ok(added)
 }
 
 /// Local maxima of the bound violation between dense-grid points, refined by golden
@@ -579,31 +770,9 @@ fn continuous_maxima(viol: &[f64], dense: &[f64], f: impl Fn(f64) -> f64) -> Vec
     out
 }
 
-/// Golden-section search for the maximum of a unimodal `f` on `[a, b]`.
-fn refine_max(f: impl Fn(f64) -> f64, mut a: f64, mut b: f64) -> f64 {
-    let g = 0.5 * (5f64.sqrt() - 1.0);
-    let mut c = b - g * (b - a);
-    let mut d = a + g * (b - a);
-    let (mut fc, mut fd) = (f(c), f(d));
-    for _ in 0..60 {
-        if b - a < 1e-13 {
-            break;
-        }
-        if fc > fd {
-            b = d;
-            d = c;
-            fd = fc;
-            c = b - g * (b - a);
-            fc = f(c);
-        } else {
-            a = c;
-            c = d;
-            fc = fd;
-            d = a + g * (b - a);
-            fd = f(d);
-        }
-    }
-    0.5 * (a + b)
+/// The maximum of `f` on `[a, b]` (Brent's method on `-f`).
+fn refine_max(f: impl Fn(f64) -> f64, a: f64, b: f64) -> f64 {
+    extremum::brent_min(|t| -f(t), a, b, 1e-11).0
 }
 
 /// A pinned boundary acceleration fixes the boundary torque: reject unreachable ones early.

@@ -1,5 +1,6 @@
 //! The attitude IDVD problem as an [`Nlp`]: decision vector, constraints and exact
 //! derivatives (forward-mode num-dual, `DualSVec64<N>`).
+use super::extremum;
 use super::fast::Prepared;
 use super::{Maneuver, Pin};
 use crate::bernstein::cumulative;
@@ -204,6 +205,74 @@ pub fn torque_with_basis<T: Scalar>(
     m.body.torque(r.omega, r.alpha)
 }
 
+/// The torque of one `f64` trajectory at any `tau`, on the fast evaluator (the dense-grid
+/// checks and the continuous maxima of the torque).
+pub(super) struct Profile<'a> {
+    man: &'a Maneuver,
+    prep: Prepared<f64>,
+    q: Quadratic<f64>,
+    order: usize,
+}
+
+impl<'a> Profile<'a> {
+    /// The trajectory of a full decision vector.
+    pub fn new(man: &'a Maneuver, layout: &Layout, full: &[f64]) -> Result<Self, AttitudeError> {
+        let curve = curve_of(man, layout, full)?;
+        Ok(Self {
+            man,
+            prep: Prepared::new(&curve, &identity_factors(man, layout.order)),
+            q: layout.law.quadratic(layout.law_params(full)),
+            order: layout.order,
+        })
+    }
+
+    /// Torque at `tau` with its cumulative basis.
+    pub fn torque_with_basis(&self, tau: f64, basis: &[[f64; 4]]) -> [f64; 3] {
+        torque_of_jet(self.man, self.prep.jet2(basis), self.q.eval(tau))
+    }
+
+    /// Torque at `tau`.
+    pub fn torque(&self, tau: f64) -> [f64; 3] {
+        self.torque_with_basis(tau, &cumulative(self.order, tau))
+    }
+
+    /// Relative slacks of the six torque-row series at `tau` (`2 * axis + side`, see
+    /// [`slack_rows`]); negative outside the bounds.
+    pub fn slacks(&self, tau: f64) -> [f64; 6] {
+        self.slacks_with_basis(tau, &cumulative(self.order, tau))
+    }
+
+    /// [`Profile::slacks`] with the cumulative basis of `tau`.
+    pub fn slacks_with_basis(&self, tau: f64, basis: &[[f64; 4]]) -> [f64; 6] {
+        let mut six = [0.0; 6];
+        slack_rows(self.man, self.torque_with_basis(tau, basis), &mut six);
+        six
+    }
+
+    /// The smallest slack of one series on `[a, b]` (Brent's method): `(tau*, slack)`.
+    pub fn min_slack(&self, br: &Bracket) -> (f64, f64) {
+        extremum::brent_min(|tau| self.slacks(tau)[br.series], br.a, br.b, BRACKET_TOL)
+    }
+}
+
+/// The torque rows of one point, normalised by the bounds: `(T_max - T_i) / T_max` at
+/// `2 i` and `(T_i - T_min) / (-T_min)` at `2 i + 1`.
+fn slack_rows<T: Scalar>(man: &Maneuver, t: [T; 3], out: &mut [T]) {
+    for i in 0..3 {
+        out[2 * i] = (T::cst(man.bounds.max[i]) - t[i]) * T::cst(1.0 / man.bounds.max[i]);
+        out[2 * i + 1] = (t[i] - T::cst(man.bounds.min[i])) * T::cst(-1.0 / man.bounds.min[i]);
+    }
+}
+
+/// Factors that are exactly the identity for the maneuver: `omega_1 = 0` when `w0 = 0`,
+/// `omega_n = 0` when `wf = 0` (boundary matching, first order).
+fn identity_factors(man: &Maneuver, order: usize) -> Vec<bool> {
+    let mut identity = vec![false; order];
+    identity[0] = man.w0 == [0.0; 3];
+    identity[order - 1] = man.wf == [0.0; 3];
+    identity
+}
+
 /// Torque from `[q, q', q'']` and `[lambda, lambda', lambda'']` (Eqs. 21-23 corrected).
 fn torque_of_jet<T: Scalar>(m: &Maneuver, jet: [crate::Quat<T>; 3], lam: [T; 3]) -> [T; 3] {
     let zero = crate::Quat::new(T::zero(), T::zero(), T::zero(), T::zero());
@@ -232,16 +301,36 @@ pub struct SlewNlp<'a> {
     coeff_map: Vec<[f64; 3]>,
     /// Screening threshold of the working set.
     pub screen: f64,
+    /// Moving-maximum rows (see [`Bracket`]).
+    moving: Vec<Bracket>,
+    /// `(x, tau*)` of the last evaluation of the moving rows.
+    moving_cache: Option<(Vec<f64>, Vec<f64>)>,
 }
+
+/// A moving-maximum row of the continuous torque bound: the smallest slack of one
+/// torque-row series (`series = 2 * axis + side`, side 0 the upper bound, 1 the lower) over
+/// `[a, b]`, located by Brent's method at every evaluation. Its gradient is the partial
+/// gradient at the minimiser `tau*` (envelope theorem), so the row is smooth while
+/// `tau*` stays interior and unique.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bracket {
+    /// Start of the interval.
+    pub a: f64,
+    /// End of the interval.
+    pub b: f64,
+    /// Torque-row series.
+    pub series: usize,
+}
+
+/// Argument tolerance of the moving-maximum search.
+const BRACKET_TOL: f64 = 1e-9;
 
 impl<'a> SlewNlp<'a> {
     /// The problem at the evaluation points `taus`.
     pub fn new(man: &'a Maneuver, layout: &'a Layout, taus: Vec<f64>) -> Self {
         let basis = taus.iter().map(|&t| cumulative(layout.order, t)).collect();
         let n_law_rows = layout.law.positivity(&layout.law.constant(1.0)).len();
-        let mut identity = vec![false; layout.order];
-        identity[0] = man.w0 == [0.0; 3];
-        identity[layout.order - 1] = man.wf == [0.0; 3];
+        let identity = identity_factors(man, layout.order);
         let nb = 6 * layout.orders_per_end();
         let (mut free_boundary, mut free_law, mut coeff_map) = (vec![], vec![], vec![]);
         for (k, &i) in layout.free.iter().enumerate() {
@@ -266,6 +355,56 @@ impl<'a> SlewNlp<'a> {
             free_law,
             coeff_map,
             screen: 0.1,
+            moving: vec![],
+            moving_cache: None,
+        }
+    }
+
+    /// The problem with moving-maximum rows after the grid rows.
+    pub fn with_brackets(mut self, brackets: Vec<Bracket>) -> Self {
+        self.moving = brackets;
+        self
+    }
+
+    /// `tau*` of the moving rows at `x` (from the last evaluation when it was at `x`).
+    fn moving_taus(&self, x: &[f64]) -> Result<Vec<f64>, SolverError> {
+        if self.moving.is_empty() {
+            return Ok(vec![]);
+        }
+        if let Some((cx, taus)) = &self.moving_cache {
+            if cx.as_slice() == x {
+                return Ok(taus.clone());
+            }
+        }
+        let profile = Profile::new(self.man, self.layout, &self.layout.full(x))
+            .map_err(|e| SolverError::Invalid(e.to_string()))?;
+        Ok(self.moving.iter().map(|b| profile.min_slack(b).0).collect())
+    }
+
+    /// Rows before the speed-law rows: grid torque rows, then moving rows.
+    fn n_point_rows(&self) -> usize {
+        self.n_torque_rows() + self.moving.len()
+    }
+
+    /// `(point key, series)` of a torque or moving row; the key indexes `taus` for grid
+    /// rows and `taus.len() + k` for moving row `k`.
+    fn point_of_row(&self, r: usize) -> (usize, usize) {
+        let nt = self.n_torque_rows();
+        if r < nt {
+            (r / 6, r % 6)
+        } else {
+            (self.taus.len() + r - nt, self.moving[r - nt].series)
+        }
+    }
+
+    /// `tau` and its cumulative basis for a point key.
+    fn point(&self, key: usize, moving_taus: &[f64]) -> (f64, Vec<[f64; 4]>) {
+        match self.taus.get(key) {
+            Some(&t) => (t, self.basis[key].clone()),
+            None => {
+                let t = moving_taus[key - self.taus.len()];
+                (t, cumulative(self.layout.order, t))
+            }
         }
     }
 
@@ -279,12 +418,7 @@ impl<'a> SlewNlp<'a> {
     }
 
     fn rows_of_torque<T: Scalar>(&self, t: [T; 3], out: &mut [T]) {
-        for i in 0..3 {
-            out[2 * i] =
-                (T::cst(self.man.bounds.max[i]) - t[i]) * T::cst(1.0 / self.man.bounds.max[i]);
-            out[2 * i + 1] =
-                (t[i] - T::cst(self.man.bounds.min[i])) * T::cst(-1.0 / self.man.bounds.min[i]);
-        }
+        slack_rows(self.man, t, out);
     }
 
     fn law_rows<T: Scalar>(&self, p: &[T]) -> Vec<T> {
@@ -305,6 +439,7 @@ impl<'a> SlewNlp<'a> {
         x: &[f64],
         rows: &[usize],
         j_in: &mut DMatrix<f64>,
+        moving_taus: &[f64],
     ) -> Result<(), SolverError> {
         let nf = x.len();
         let nb = 6 * self.layout.orders_per_end();
@@ -337,19 +472,20 @@ impl<'a> SlewNlp<'a> {
             pl[self.layout.free[k] - nb] = Self::seed::<N>(full[self.layout.free[k]], e);
         }
         let law = self.law_rows(&pl);
-        let nt = self.n_torque_rows();
+        let np = self.n_point_rows();
         let mut cache: Option<(usize, [DualSVec64<N>; 6])> = None;
         for (row, &r) in rows.iter().enumerate() {
             for c in 0..nf {
                 j_in[(row, c)] = 0.0;
             }
-            if r < nt {
-                let j = r / 6;
+            if r < np {
+                let (j, series) = self.point_of_row(r);
                 if cache.as_ref().is_none_or(|c| c.0 != j) {
+                    let (tau, basis) = self.point(j, moving_taus);
                     let t = torque_of_jet(
                         self.man,
-                        prep.jet2(&self.basis[j]),
-                        qd.eval(DualSVec64::<N>::from(self.taus[j])),
+                        prep.jet2(&basis),
+                        qd.eval(DualSVec64::<N>::from(tau)),
                     );
                     let mut six = [DualSVec64::<N>::from(0.0); 6];
                     self.rows_of_torque(t, &mut six);
@@ -358,7 +494,7 @@ impl<'a> SlewNlp<'a> {
                 let Some((_, six)) = cache.as_ref() else {
                     continue;
                 };
-                let e = six[r % 6].eps.unwrap_generic(Const::<N>, U1);
+                let e = six[series].eps.unwrap_generic(Const::<N>, U1);
                 for (ei, &k) in self.free_boundary.iter().enumerate() {
                     j_in[(row, k)] = e[ei];
                 }
@@ -367,7 +503,7 @@ impl<'a> SlewNlp<'a> {
                     j_in[(row, k)] = e[nbf] * m[0] + e[nbf + 1] * m[1] + e[nbf + 2] * m[2];
                 }
             } else {
-                let e = law[r - nt].eps.unwrap_generic(Const::<N>, U1);
+                let e = law[r - np].eps.unwrap_generic(Const::<N>, U1);
                 for (li, &k) in self.free_law.iter().enumerate() {
                     j_in[(row, k)] = e[li];
                 }
@@ -384,6 +520,7 @@ impl<'a> SlewNlp<'a> {
         sigma: f64,
         y_in: &[f64],
         h: &mut DMatrix<f64>,
+        moving_taus: &[f64],
     ) -> Result<bool, SolverError> {
         let nb = 6 * self.layout.orders_per_end();
         let full = self.layout.full(x);
@@ -412,7 +549,8 @@ impl<'a> SlewNlp<'a> {
         };
         let hess = |d: &Dual2SVec64<N>| d.v2.unwrap_generic(Const::<N>, Const::<N>);
         let mut he = hess(&qd.time(Dual2SVec64::<N>::from(1.0))) * sigma;
-        let nt = self.n_torque_rows();
+        // moving rows: the partial Hessian at tau* (the coupling through tau*(x) is left out)
+        let nt = self.n_point_rows();
         let active: Vec<usize> = (0..y_in.len()).filter(|&r| y_in[r] != 0.0).collect();
         if active.iter().any(|&r| r < nt) {
             let curve = curve_from_parts(self.man, self.layout, &boundary, &qd)
@@ -421,17 +559,18 @@ impl<'a> SlewNlp<'a> {
             let mut j_last = usize::MAX;
             let mut six = [Dual2SVec64::<N>::from(0.0); 6];
             for &r in active.iter().filter(|&&r| r < nt) {
-                let j = r / 6;
+                let (j, series) = self.point_of_row(r);
                 if j != j_last {
+                    let (tau, basis) = self.point(j, moving_taus);
                     let t = torque_of_jet(
                         self.man,
-                        prep.jet2(&self.basis[j]),
-                        qd.eval(Dual2SVec64::<N>::from(self.taus[j])),
+                        prep.jet2(&basis),
+                        qd.eval(Dual2SVec64::<N>::from(tau)),
                     );
                     self.rows_of_torque(t, &mut six);
                     j_last = j;
                 }
-                he -= hess(&six[r % 6]) * y_in[r];
+                he -= hess(&six[series]) * y_in[r];
             }
         }
         if let Some(p) = self.layout.law.params_of_quadratic(&qd) {
@@ -493,7 +632,7 @@ impl Nlp for SlewNlp<'_> {
         NlpDims {
             n: self.layout.free.len(),
             m_eq: 0,
-            m_in: self.n_torque_rows() + self.n_law_rows,
+            m_in: self.n_point_rows() + self.n_law_rows,
         }
     }
 
@@ -506,18 +645,25 @@ impl Nlp for SlewNlp<'_> {
         let p = self.layout.law_params(&full);
         let law = self.law_rows(p);
         let nt = self.n_torque_rows();
-        c_in[nt..].copy_from_slice(&law);
+        let np = self.n_point_rows();
+        c_in[np..].copy_from_slice(&law);
         // outside the admissible speed laws the curve is undefined
         if self.layout.law.min_on_unit(p).0 <= 0.0 {
             return Err(SolverError::Invalid("speed law not positive".into()));
         }
-        let q = self.layout.law.quadratic(p);
-        let curve = curve_of(self.man, self.layout, &full)
+        let profile = Profile::new(self.man, self.layout, &full)
             .map_err(|e| SolverError::Invalid(e.to_string()))?;
-        let prep = Prepared::new(&curve, &self.identity);
         for j in 0..self.taus.len() {
-            let t = torque_of_jet(self.man, prep.jet2(&self.basis[j]), q.eval(self.taus[j]));
+            let t = profile.torque_with_basis(self.taus[j], &self.basis[j]);
             self.rows_of_torque(t, &mut c_in[6 * j..6 * j + 6]);
+        }
+        if !self.moving.is_empty() {
+            let minima: Vec<(f64, f64)> =
+                self.moving.iter().map(|b| profile.min_slack(b)).collect();
+            for (k, &(_, v)) in minima.iter().enumerate() {
+                c_in[nt + k] = v;
+            }
+            self.moving_cache = Some((x.to_vec(), minima.iter().map(|m| m.0).collect()));
         }
         Ok(self.layout.law.final_time(p))
     }
@@ -535,9 +681,10 @@ impl Nlp for SlewNlp<'_> {
         j_in: &mut DMatrix<f64>,
     ) -> Result<(), SolverError> {
         let ne = self.free_boundary.len() + 3;
+        let taus = self.moving_taus(x)?;
         dispatch!(
             ne.max(self.free_law.len()),
-            self.jacobian_n::<N>(x, rows, j_in)
+            self.jacobian_n::<N>(x, rows, j_in, &taus)
         )
     }
 
@@ -550,7 +697,8 @@ impl Nlp for SlewNlp<'_> {
         h: &mut DMatrix<f64>,
     ) -> Result<bool, SolverError> {
         let ne = self.free_boundary.len() + 3;
-        dispatch!(ne, self.hessian_n::<N>(x, sigma, y_in, h))
+        let taus = self.moving_taus(x)?;
+        dispatch!(ne, self.hessian_n::<N>(x, sigma, y_in, h, &taus))
     }
 
     /// Semi-infinite screening: for each torque row sequence (axis, side) the discrete
@@ -575,7 +723,7 @@ impl Nlp for SlewNlp<'_> {
             }
         }
         let nt = self.n_torque_rows();
-        out.extend(nt..nt + self.n_law_rows);
+        out.extend(nt..self.n_point_rows() + self.n_law_rows);
         out.sort_unstable();
         out.dedup();
         out
@@ -587,6 +735,72 @@ mod tests {
     use super::*;
     use crate::{RigidBody, TorqueBounds};
     use flatness_core::trajectory::linspace;
+
+    /// A moving-maximum row is the smallest slack of its series over the bracket, and its
+    /// Jacobian (the partial gradient at the minimiser) equals central differences of it.
+    #[test]
+    fn moving_rows_track_the_minimum_with_envelope_gradients() {
+        let m = Maneuver::new(
+            RigidBody::principal([3.0, 1.0, 2.0]).unwrap(),
+            TorqueBounds::symmetric([1.0; 3]).unwrap(),
+            [0.0, 0.0, 0.0, 1.0],
+            [0.0, 0.0, 1.0, 0.0],
+            [0.0; 3],
+            [0.0; 3],
+        )
+        .unwrap();
+        let layout = Layout::new(5, SpeedLawKind::Eq20, &[]).unwrap();
+        let nf = layout.free.len();
+        let nb = 6 * layout.orders_per_end();
+        let mut x: Vec<f64> = (0..nf).map(|i| 0.4 * ((i as f64) * 1.3).cos()).collect();
+        for (k, &i) in layout.free.iter().enumerate() {
+            if i >= nb {
+                x[k] = [0.15, 0.12, 0.1][(i - nb) % 3];
+            }
+        }
+        let brackets: Vec<Bracket> = (0..6)
+            .map(|series| Bracket {
+                a: 0.1 + 0.1 * series as f64,
+                b: 0.25 + 0.1 * series as f64,
+                series,
+            })
+            .collect();
+        let taus = linspace(11);
+        let mut nlp = SlewNlp::new(&m, &layout, taus.clone()).with_brackets(brackets.clone());
+        let dims = nlp.dims();
+        let mut c = vec![0.0; dims.m_in];
+        nlp.eval(&x, &mut [], &mut c).unwrap();
+        let profile = Profile::new(&m, &layout, &layout.full(&x)).unwrap();
+        for (k, b) in brackets.iter().enumerate() {
+            let v = c[6 * taus.len() + k];
+            // no sample of the bracket has a smaller slack
+            for j in 0..=200 {
+                let tau = b.a + (b.b - b.a) * j as f64 / 200.0;
+                assert!(profile.slacks(tau)[b.series] >= v - 1e-12, "bracket {k}");
+            }
+        }
+        let rows: Vec<usize> = (0..6).map(|k| 6 * taus.len() + k).collect();
+        let mut je = DMatrix::zeros(0, nf);
+        let mut j = DMatrix::zeros(rows.len(), nf);
+        nlp.jacobian(&x, &rows, &mut je, &mut j).unwrap();
+        for col in 0..nf {
+            let h = 1e-6;
+            let (mut xp, mut xm) = (x.clone(), x.clone());
+            xp[col] += h;
+            xm[col] -= h;
+            let (mut cp, mut cm) = (c.clone(), c.clone());
+            nlp.eval(&xp, &mut [], &mut cp).unwrap();
+            nlp.eval(&xm, &mut [], &mut cm).unwrap();
+            for (k, &r) in rows.iter().enumerate() {
+                let fd = (cp[r] - cm[r]) / (2.0 * h);
+                assert!(
+                    (fd - j[(k, col)]).abs() < 1e-5 * (1.0 + fd.abs()),
+                    "row {k} col {col}: {} vs {fd}",
+                    j[(k, col)]
+                );
+            }
+        }
+    }
 
     /// The dual-number Lagrangian Hessian equals central differences of the exact
     /// Lagrangian gradient (objective gradient minus multiplier-weighted Jacobian rows).
