@@ -2,7 +2,7 @@
 //! default continuous mode, the exchange rounds included), on Table 2's maneuver (Case 1,
 //! 180 deg about z, rest to rest). The Clarabel-QP rows are the baseline the dense
 //! active-set QP is measured against in the same run, the exact-Hessian rows the baseline of
-//! the BFGS default.
+//! the BFGS default, the one-thread rows the baseline of the starts run on every core.
 //!
 //! `cargo bench --bench slew`
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
@@ -56,9 +56,10 @@ fn bench(c: &mut Criterion) {
                 "exact_hessian",
                 SlewSettings {
                     exact_hessian: true,
-                    ..base
+                    ..base.clone()
                 },
             ),
+            ("one_thread", SlewSettings { threads: 1, ..base }),
         ];
         for (name, s) in variants {
             g.bench_with_input(
