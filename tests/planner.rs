@@ -264,22 +264,14 @@ fn arbitrary_axes_angles_inertias_and_rates() {
 #[test]
 fn the_result_does_not_depend_on_the_thread_count() {
     let m = PAPER[4].maneuver();
-    let one = solve(
-        &m,
-        &SlewSettings {
-            threads: 1,
+    let run = |threads| {
+        let s = SlewSettings {
+            threads,
             ..settings(5, 50, Feasibility::Continuous)
-        },
-    )
-    .unwrap();
-    let two = solve(
-        &m,
-        &SlewSettings {
-            threads: 2,
-            ..settings(5, 50, Feasibility::Continuous)
-        },
-    )
-    .unwrap();
+        };
+        solve(&m, &s).unwrap()
+    };
+    let (one, two) = (run(1), run(2));
     assert_eq!(one.decision, two.decision);
     assert_eq!(one.taus, two.taus);
     assert_eq!(
