@@ -9,7 +9,14 @@
 //! early steps short where the model is poor and vanishes near the solution. Steps are
 //! accepted by backtracking on the l1 merit function, with one second-order correction
 //! when the full step is rejected (the Maratos effect).
-use crate::clarabel_qp::solve_csc;
+//!
+//! Once the active set settles, each QP is first tried as an *equality* QP on the previous
+//! QP's active rows ([`crate::clarabel_qp::solve_csc_active`]: a single KKT factorisation,
+//! with up to four primal active-set corrections); its answer is used only when it solves
+//! the full QP (dropped rows feasible, active multipliers non-negative), otherwise the full
+//! interior-point QP is solved as before. On the 100-node attitude transcriptions this
+//! replaces about 11 interior-point factorisations per SQP iteration by one.
+use crate::clarabel_qp::{solve_csc, solve_csc_active};
 use crate::nlp::NlpDims;
 use crate::sparse::{add_transpose_times, CscPattern};
 use crate::sqp::{Iteration, KktResiduals, Observer, SqpResult, SqpStatus};
@@ -48,6 +55,11 @@ pub trait SparseNlp {
         values: &mut [f64],
     ) -> Result<(), SolverError>;
 }
+
+/// Multipliers above this (relative to `1 + max`) mark a QP row active for the next QP.
+const ACTIVE_MULTIPLIER: f64 = 1e-7;
+/// Tolerance of the active-set QP's check against the full QP.
+const ACTIVE_SET_TOL: f64 = 1e-8;
 
 /// Settings of [`SparseSqp`] (builder-style setters).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -353,6 +365,8 @@ impl SparseSqp {
         };
         let mut rho = s.prox;
         let mut zb = vec![0.0; structure.bound_rows.len()];
+        // inequality rows (constraints, then bounds) active at the last QP solution
+        let mut active: Option<Vec<usize>> = None;
         let mut stalled = 0usize;
         let mut history: Vec<f64> = Vec::new();
         let mut mu = 1e-6f64;
@@ -475,38 +489,54 @@ impl SparseSqp {
             // A QP the interior point cannot finish (nearly an LP when rho is tiny) is
             // retried with a stronger proximal term.
             let mut attempt = 0;
-            let (hmat, sol) = loop {
+            // the previous QP's active set first (one small equality QP once it settles)
+            let guessed = active.as_ref().and_then(|act: &Vec<usize>| {
                 let hmat = structure.hessian(&hv, rho);
-                match solve_csc(&hmat, &g, &amat, &rhs(&pt, None), me, s.qp_max_iter) {
-                    Ok(v) => break (hmat, v),
-                    Err(SolverError::QpInfeasible) => {
-                        return finish(
-                            SqpStatus::Infeasible,
-                            &best,
-                            best_kkt,
-                            &y,
-                            k,
-                            evaluations,
-                            jacobians,
-                        )
-                    }
-                    Err(e) => {
-                        attempt += 1;
-                        if attempt > 4 {
+                let b = rhs(&pt, None);
+                solve_csc_active(&hmat, &g, &amat, &b, me, act, ACTIVE_SET_TOL).map(|v| (hmat, v))
+            });
+            let (hmat, sol) = if let Some(v) = guessed {
+                v
+            } else {
+                loop {
+                    let hmat = structure.hessian(&hv, rho);
+                    match solve_csc(&hmat, &g, &amat, &rhs(&pt, None), me, s.qp_max_iter) {
+                        Ok(v) => break (hmat, v),
+                        Err(SolverError::QpInfeasible) => {
                             return finish(
-                                SqpStatus::QpFailure(e.to_string()),
+                                SqpStatus::Infeasible,
                                 &best,
                                 best_kkt,
                                 &y,
                                 k,
                                 evaluations,
                                 jacobians,
-                            );
+                            )
                         }
-                        rho = (rho * 100.0).max(1e-4);
+                        Err(e) => {
+                            attempt += 1;
+                            if attempt > 4 {
+                                return finish(
+                                    SqpStatus::QpFailure(e.to_string()),
+                                    &best,
+                                    best_kkt,
+                                    &y,
+                                    k,
+                                    evaluations,
+                                    jacobians,
+                                );
+                            }
+                            rho = (rho * 100.0).max(1e-4);
+                        }
                     }
                 }
             };
+            let ymax = sol.y_in.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            active = Some(
+                (0..sol.y_in.len())
+                    .filter(|&r| sol.y_in[r] > ACTIVE_MULTIPLIER * (1.0 + ymax))
+                    .collect(),
+            );
             let dvec = sol.x;
             let y_new = sol
                 .y_eq
