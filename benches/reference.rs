@@ -1,4 +1,5 @@
-//! Gauss pseudospectral reference solves (the paper's GPOPS rows), from the IDVD warm start
+//! Gauss pseudospectral reference solves (the paper's GPOPS rows of Tables 2-6 at 100 nodes,
+//! and Table 2 also at 25 and 50), from the IDVD warm start
 //! (order 5, 25 points, computed once outside the timing). The default 100-node solve goes
 //! through a 25-node solve and carries its costates over; the cold 100-node solve from the
 //! IDVD guess is the baseline measured in the same run.
@@ -11,7 +12,7 @@ use idvd::reproduce::{COARSE_NODES, PAPER};
 fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("gauss_ps");
     g.sample_size(10);
-    for case in [&PAPER[0], &PAPER[4]] {
+    for case in PAPER.iter() {
         let m = case.maneuver();
         let guess = Guess::idvd_default(&m).unwrap();
         let nodes: &[usize] = if case.table == 2 {
