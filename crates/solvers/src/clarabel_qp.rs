@@ -118,9 +118,9 @@ pub fn solve_csc(
 /// among the inequality rows) held as equalities and the other inequality rows dropped. The
 /// result is returned only when it solves the full QP -- every dropped row satisfied and
 /// every active multiplier non-negative, to `tol` -- and `None` otherwise (the caller then
-/// solves the full QP). Near an SQP solution the active set settles, and this equality QP
-/// takes a few interior-point iterations on a smaller KKT system instead of a full
-/// interior-point solve.
+/// solves the full QP). Near an SQP solution the active set settles, and Clarabel solves this
+/// equality QP at its initial factorisation of a smaller KKT system, instead of the about
+/// eleven factorisations of a full interior-point solve.
 pub fn solve_csc_active(
     p: &CscMatrix<f64>,
     q: &[f64],
@@ -145,11 +145,7 @@ pub fn solve_csc_active(
         let (sol, map) = equality_qp(p, q, a, b, m_eq, &active)?;
         iterations += sol.iterations;
         let mut ax = vec![0.0; a.m];
-        for j in 0..a.n {
-            for idx in a.colptr[j]..a.colptr[j + 1] {
-                ax[a.rowval[idx]] += a.nzval[idx] * sol.x[j];
-            }
-        }
+        crate::sparse::add_times(a, &sol.x, &mut ax);
         let mut y_in = vec![0.0; m_in];
         let mut release = Vec::new();
         for (k, &r) in active.iter().enumerate() {
