@@ -12,6 +12,7 @@ use flatness_core::{Jet, Quadratic, Scalar, SpeedLaw, SpeedLawKind};
 use nalgebra::{Const, DMatrix, U1};
 use num_dual::{Derivative, Dual2SVec64, DualSVec64};
 use solvers::{Nlp, NlpDims, SolverError};
+use std::borrow::Cow;
 
 /// Margin of the speed-law positivity rows, `g_i(p) >= LAMBDA_MARGIN`.
 pub const LAMBDA_MARGIN: f64 = 1e-8;
@@ -398,12 +399,13 @@ impl<'a> SlewNlp<'a> {
     }
 
     /// `tau` and its cumulative basis for a point key.
-    fn point(&self, key: usize, moving_taus: &[f64]) -> (f64, Vec<[f64; 4]>) {
+    /// (The grid's bases are borrowed, not copied: this is on the Jacobian's hot path.)
+    fn point(&self, key: usize, moving_taus: &[f64]) -> (f64, Cow<'_, [[f64; 4]]>) {
         match self.taus.get(key) {
-            Some(&t) => (t, self.basis[key].clone()),
+            Some(&t) => (t, Cow::Borrowed(&self.basis[key])),
             None => {
                 let t = moving_taus[key - self.taus.len()];
-                (t, cumulative(self.layout.order, t))
+                (t, Cow::Owned(cumulative(self.layout.order, t)))
             }
         }
     }
