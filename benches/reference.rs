@@ -2,7 +2,8 @@
 //! and Table 2 also at 25 and 50), from the IDVD warm start
 //! (order 5, 25 points, computed once outside the timing). The default 100-node solve goes
 //! through a 25-node solve and carries its costates over; the cold 100-node solve from the
-//! IDVD guess is the baseline measured in the same run.
+//! IDVD guess is one baseline measured in the same run; the other solves Tables 2 and 3
+//! with whole (not condensed) QPs, as before the condensing (`SparseSqpSettings::condense`).
 //!
 //! `cargo bench --bench reference`
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
@@ -29,6 +30,19 @@ fn bench(c: &mut Criterion) {
             g.bench_with_input(
                 BenchmarkId::new(format!("table{}", case.table), n),
                 &s,
+                |b, s| b.iter(|| time_optimal::solve(&m, &guess, s, None).unwrap().tf),
+            );
+        }
+        if case.table <= 3 {
+            let mut whole = ReferenceSettings {
+                nodes: 100,
+                coarse_nodes: Some(COARSE_NODES),
+                ..ReferenceSettings::default()
+            };
+            whole.sqp.condense = false;
+            g.bench_with_input(
+                BenchmarkId::new(format!("table{}_whole_qp", case.table), 100),
+                &whole,
                 |b, s| b.iter(|| time_optimal::solve(&m, &guess, s, None).unwrap().tf),
             );
         }

@@ -40,6 +40,7 @@
 #![warn(missing_docs)]
 pub mod clarabel_qp;
 pub mod collocation;
+pub mod condensed;
 pub mod error;
 pub mod goldfarb_idnani;
 pub mod nlp;
@@ -52,6 +53,7 @@ pub mod sparse_sqp;
 pub mod sqp;
 
 pub use clarabel_qp::ClarabelQp;
+pub use condensed::{CondensedQp, Condensing};
 pub use error::SolverError;
 pub use goldfarb_idnani::GoldfarbIdnani;
 pub use nlp::{Nlp, NlpDims};

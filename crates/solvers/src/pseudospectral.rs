@@ -25,6 +25,7 @@
 use crate::collocation::{
     barycentric_weights, differentiation_matrix, legendre_gauss, legendre_gauss_radau,
 };
+use crate::condensed::Condensing;
 use crate::nlp::NlpDims;
 use crate::ocp::OptimalControlProblem;
 use crate::sparse_sqp::{SparseNlp, SparseSqp, SparseSqpSettings};
@@ -639,6 +640,19 @@ impl<P: OptimalControlProblem> SparseNlp for PseudospectralNlp<'_, P> {
             k += 1;
         });
         Ok(())
+    }
+
+    /// The states (node values, and Radau's `X_f`) are fixed by the collocation rows once
+    /// the controls and `t_f` are chosen: condense the QPs onto those.
+    fn condensing(&self) -> Option<Condensing> {
+        let mut variables: Vec<usize> = (0..self.nodes())
+            .filter_map(|k| self.x_col(k))
+            .chain(self.xf_col)
+            .flat_map(|c| c..c + self.nx)
+            .collect();
+        variables.sort_unstable();
+        let rows = (0..self.nodes() * self.nx).collect();
+        Some(Condensing { variables, rows })
     }
 
     fn hessian_blocks(&self) -> Vec<Vec<usize>> {

@@ -10,13 +10,18 @@
 //! accepted by backtracking on the l1 merit function, with one second-order correction
 //! when the full step is rejected (the Maratos effect).
 //!
-//! Once the active set settles, each QP is first tried as an *equality* QP on the previous
-//! QP's active rows ([`crate::clarabel_qp::solve_csc_active`]: a single KKT factorisation,
-//! with up to four primal active-set corrections); its answer is used only when it solves
-//! the full QP (dropped rows feasible, active multipliers non-negative), otherwise the full
-//! interior-point QP is solved as before. On the 100-node attitude transcriptions this
-//! replaces about 11 interior-point factorisations per SQP iteration by one.
-use crate::clarabel_qp::{solve_csc, solve_csc_active};
+//! A problem that declares dependent variables ([`SparseNlp::condensing`]: the states of a
+//! transcription, fixed by its collocation rows) gets its QPs condensed onto the other
+//! variables ([`crate::condensed`]; one dense LU per SQP iteration, and a small dense QP
+//! for the interior point): 2.6-6x faster on the 100-node attitude transcriptions, whose
+//! whole KKT systems fill in almost completely. Without condensing, once the active set
+//! settles each QP is first tried as an *equality* QP on the previous QP's active rows
+//! ([`crate::clarabel_qp::solve_csc_active`]: a single KKT factorisation, with up to four
+//! primal active-set corrections); its answer is used only when it solves the full QP
+//! (dropped rows feasible, active multipliers non-negative), otherwise the full
+//! interior-point QP is solved.
+use crate::clarabel_qp::{solve_csc, solve_csc_active, CscSolution};
+use crate::condensed::{CondensedQp, Condensing};
 use crate::nlp::NlpDims;
 use crate::sparse::{add_transpose_times, CscPattern};
 use crate::sqp::{Iteration, KktResiduals, Observer, SqpResult, SqpStatus};
@@ -54,6 +59,12 @@ pub trait SparseNlp {
         y_in: &[f64],
         values: &mut [f64],
     ) -> Result<(), SolverError>;
+    /// Variables fixed by as many equality rows (the states of a transcription and its
+    /// collocation rows): the SQP then condenses each QP onto the other variables
+    /// ([`crate::condensed`]). `None` (the default): no condensing.
+    fn condensing(&self) -> Option<Condensing> {
+        None
+    }
 }
 
 /// Multipliers above this (relative to `1 + max`) mark a QP row active for the next QP.
@@ -90,6 +101,13 @@ pub struct SparseSqpSettings {
     pub acceptable_tol: f64,
     /// Acceptable stop: largest constraint violation.
     pub acceptable_feas_tol: f64,
+    /// Condense the QPs when the problem declares [`SparseNlp::condensing`].
+    #[serde(default = "condense_default")]
+    pub condense: bool,
+}
+
+fn condense_default() -> bool {
+    true
 }
 
 impl Default for SparseSqpSettings {
@@ -108,6 +126,7 @@ impl Default for SparseSqpSettings {
             acceptable_change: 1e-8,
             acceptable_tol: 1e-3,
             acceptable_feas_tol: 1e-6,
+            condense: true,
         }
     }
 }
@@ -131,6 +150,11 @@ impl SparseSqpSettings {
     /// Set the initial proximal weight.
     pub fn prox(mut self, v: f64) -> Self {
         self.prox = v;
+        self
+    }
+    /// Condense the QPs (when the problem declares how) or solve them whole.
+    pub fn condense(mut self, v: bool) -> Self {
+        self.condense = v;
         self
     }
 }
@@ -157,10 +181,12 @@ struct Structure {
     a: CscPattern,
     /// Bound rows: `(variable, +1 for upper / -1 for lower)`.
     bound_rows: Vec<(usize, f64)>,
+    /// Dependent variables and rows to condense the QPs on, when declared and enabled.
+    condensing: Option<Condensing>,
 }
 
 impl Structure {
-    fn new<P: SparseNlp>(p: &P) -> Result<Self, SolverError> {
+    fn new<P: SparseNlp>(p: &P, condense: bool) -> Result<Self, SolverError> {
         let dims = p.dims();
         let (n, m) = (dims.n, dims.m_eq + dims.m_in);
         let (lb, ub) = p.bounds();
@@ -226,6 +252,10 @@ impl Structure {
             a_entries.push((m + k, i));
         }
         let a = CscPattern::new(m + bound_rows.len(), n, &a_entries);
+        let condensing = if condense { p.condensing() } else { None };
+        if let Some(c) = &condensing {
+            c.validate(n, dims.m_eq)?;
+        }
         Ok(Self {
             dims,
             lb,
@@ -237,6 +267,7 @@ impl Structure {
             hess_src,
             a,
             bound_rows,
+            condensing,
         })
     }
 
@@ -332,7 +363,7 @@ impl SparseSqp {
         mut observer: Option<&mut dyn Observer>,
     ) -> SqpResult {
         let s = &self.settings;
-        let structure = match Structure::new(p) {
+        let structure = match Structure::new(p, s.condense) {
             Ok(v) => v,
             Err(e) => return failed(x0, SqpStatus::EvaluationError(e.to_string())),
         };
@@ -490,18 +521,19 @@ impl SparseSqp {
             // retried with a stronger proximal term.
             let mut attempt = 0;
             // the previous QP's active set first (one small equality QP once it settles)
-            let guessed = active.as_ref().and_then(|act: &Vec<usize>| {
+            let guessed = active.as_ref().filter(|_| structure.condensing.is_none());
+            let guessed = guessed.and_then(|act: &Vec<usize>| {
                 let hmat = structure.hessian(&hv, rho);
                 let b = rhs(&pt, None);
                 solve_csc_active(&hmat, &g, &amat, &b, me, act, ACTIVE_SET_TOL).map(|v| (hmat, v))
             });
-            let (hmat, sol) = if let Some(v) = guessed {
-                v
+            let (qp, sol) = if let Some((hmat, v)) = guessed {
+                (Qp::Full(hmat), v)
             } else {
                 loop {
-                    let hmat = structure.hessian(&hv, rho);
-                    match solve_csc(&hmat, &g, &amat, &rhs(&pt, None), me, s.qp_max_iter) {
-                        Ok(v) => break (hmat, v),
+                    let qp = Qp::new(&structure, structure.hessian(&hv, rho), &amat);
+                    match qp.solve(&g, &amat, &rhs(&pt, None), me, s.qp_max_iter) {
+                        Ok(v) => break (qp, v),
                         Err(SolverError::QpInfeasible) => {
                             return finish(
                                 SqpStatus::Infeasible,
@@ -610,7 +642,8 @@ impl SparseSqp {
             // freeze the steps.
             let gd: f64 = g.iter().zip(&dvec).map(|(a, b)| a * b).sum();
             let mut pd = vec![0.0; n];
-            crate::sparse::add_times(&hmat, &dvec, &mut pd);
+            let hmat = qp.hessian();
+            crate::sparse::add_times(hmat, &dvec, &mut pd);
             // hmat stores the upper triangle: add the strictly lower part
             let diag_free: f64 = (0..n)
                 .map(|j| {
@@ -653,7 +686,7 @@ impl SparseSqp {
                             c_in: trial.c_in.clone(),
                         };
                         let b = rhs(&shifted, Some(&jd));
-                        if let Ok(soc) = solve_csc(&hmat, &g, &amat, &b, me, s.qp_max_iter) {
+                        if let Ok(soc) = qp.solve(&g, &amat, &b, me, s.qp_max_iter) {
                             let xs: Vec<f64> = (0..n)
                                 .map(|i| {
                                     (pt.x[i] + soc.x[i]).clamp(structure.lb[i], structure.ub[i])
@@ -746,6 +779,47 @@ impl SparseSqp {
 
 /// KKT residuals at `pt` with multipliers `y` (constraints) and `z` (bound rows), scaled
 /// like IPOPT's (`s_d = max(100, mean |multiplier|) / 100`).
+/// One SQP iteration's QP: whole, or condensed onto the free variables (the condensing
+/// is computed once and serves the step and its second-order correction).
+enum Qp {
+    Full(CscMatrix<f64>),
+    Condensed(Box<CondensedQp>),
+}
+
+impl Qp {
+    fn new(structure: &Structure, hmat: CscMatrix<f64>, amat: &CscMatrix<f64>) -> Self {
+        match &structure.condensing {
+            Some(c) => match CondensedQp::new(&hmat, amat, structure.dims.m_eq, c) {
+                Ok(cq) => Qp::Condensed(Box::new(cq)),
+                // a singular dependent block: the whole QP
+                Err(_) => Qp::Full(hmat),
+            },
+            None => Qp::Full(hmat),
+        }
+    }
+
+    fn hessian(&self) -> &CscMatrix<f64> {
+        match self {
+            Qp::Full(h) => h,
+            Qp::Condensed(c) => c.hessian(),
+        }
+    }
+
+    fn solve(
+        &self,
+        g: &[f64],
+        amat: &CscMatrix<f64>,
+        b: &[f64],
+        me: usize,
+        max_iter: Option<u32>,
+    ) -> Result<CscSolution, SolverError> {
+        match self {
+            Qp::Full(h) => solve_csc(h, g, amat, b, me, max_iter),
+            Qp::Condensed(c) => c.solve(g, b, max_iter),
+        }
+    }
+}
+
 fn residuals(
     st: &Structure,
     jmat: &CscMatrix<f64>,

@@ -1,0 +1,444 @@
+//! Condensing of QPs whose equality rows fix some variables: the states of a direct
+//! transcription, fixed by its collocation rows once the controls and `t_f` are chosen.
+//!
+//! The QP `min 1/2 x'Px + q'x`, `A x + s = b` (Clarabel's form, [`solve_csc`]) is split into
+//! dependent variables `x_D` (the states), their rows `R` (as many, with a nonsingular block
+//! `C = A[R, D]`), the free variables `z = x_F` and the other rows `O`. Then
+//! `x_D = p + M z` with `p = C^-1 b_R`, `M = -C^-1 A[R, F]`, and the QP in `z` alone has the
+//! Hessian `[M; I]' P [M; I]`, the gradient `[M; I]' (P [p; 0] + q)` and the rows
+//! `A[O, F] + A[O, D] M`, right-hand side `b_O - A[O, D] p`. The multipliers of the rows `R`
+//! follow from the stationarity of the full QP in `x_D`:
+//! `z_R = -C^-T ((P x + q)_D + A[O, D]' z_O)`.
+//!
+//! This is the condensing of model-predictive control. For the Gauss pseudospectral method
+//! it pays twice over: the global differentiation matrix makes the full KKT system nearly
+//! dense in states and multipliers (its sparse LDL factorisation costs about as much as a
+//! dense one of that size), while the condensed QP has only the controls and `t_f` as
+//! variables, and the dense LU of `C` is computed once per QP, not once per interior-point
+//! iteration.
+use crate::clarabel_qp::{solve_csc, CscSolution};
+use crate::SolverError;
+use clarabel::algebra::CscMatrix;
+use faer::linalg::solvers::{PartialPivLu, Solve};
+use faer::{Accum, Mat, Par};
+
+/// Dependent variables and the equality rows that fix them (as many of each; the block of
+/// the constraint matrix they form must be nonsingular), declared by a
+/// [`crate::SparseNlp`] so that [`crate::SparseSqp`] condenses its QPs onto the other
+/// variables.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Condensing {
+    /// The dependent variables (e.g. the states at the collocation nodes).
+    pub variables: Vec<usize>,
+    /// The equality rows that fix them (e.g. the collocation equations).
+    pub rows: Vec<usize>,
+}
+
+impl Condensing {
+    /// Check the declaration against the problem size: as many distinct variables as
+    /// distinct rows, every row an equality row, every index in range.
+    pub fn validate(&self, n: usize, m_eq: usize) -> Result<(), SolverError> {
+        let distinct = |v: &[usize], limit: usize| {
+            let mut seen = vec![false; limit];
+            v.iter()
+                .all(|&i| i < limit && !std::mem::replace(&mut seen[i], true))
+        };
+        if self.variables.len() != self.rows.len()
+            || self.variables.len() >= n
+            || !distinct(&self.variables, n)
+            || !distinct(&self.rows, m_eq)
+        {
+            return Err(SolverError::Invalid(format!(
+                "condensing needs as many distinct dependent variables ({}) as distinct \
+                 equality rows ({}), fewer than the {n} variables",
+                self.variables.len(),
+                self.rows.len()
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// Where a variable went: `Dep(i)` is `x_D[i]`, `Free(i)` is `z[i]`.
+#[derive(Clone, Copy)]
+enum Slot {
+    Dep(usize),
+    Free(usize),
+}
+
+/// A QP condensed onto its free variables, for one Hessian and constraint matrix; solve it
+/// for any `q` and `b` ([`CondensedQp::solve`]; the second-order correction of an SQP step
+/// reuses it).
+pub struct CondensedQp {
+    n: usize,
+    m_eq: usize,
+    slots: Vec<Slot>,
+    dep_rows: Vec<usize>,
+    other_rows: Vec<usize>,
+    lu: PartialPivLu<f64>,
+    /// `M'` (free x dependent): column `j` is row `j` of `M`.
+    mt: Mat<f64>,
+    p: CscMatrix<f64>,
+    /// Entries of `A[O, D]`: (position in `other_rows`, dependent index, value).
+    a_od: Vec<(usize, usize, f64)>,
+    reduced_p: CscMatrix<f64>,
+    reduced_a: CscMatrix<f64>,
+}
+
+impl CondensedQp {
+    /// Condense the QP with upper-triangular Hessian `p` and constraint matrix `a` (its
+    /// first `m_eq` rows equalities). Fails when the dependent block is singular.
+    pub fn new(
+        p: &CscMatrix<f64>,
+        a: &CscMatrix<f64>,
+        m_eq: usize,
+        c: &Condensing,
+    ) -> Result<Self, SolverError> {
+        let n = a.n;
+        c.validate(n, m_eq)?;
+        let nd = c.variables.len();
+        let nf = n - nd;
+        let mut slots = vec![Slot::Free(usize::MAX); n];
+        for (i, &v) in c.variables.iter().enumerate() {
+            slots[v] = Slot::Dep(i);
+        }
+        let mut next = 0;
+        for s in slots.iter_mut() {
+            if let Slot::Free(f) = s {
+                *f = next;
+                next += 1;
+            }
+        }
+        // row -> Dep(i) for the rows R, Free(k) for the k-th other row
+        let mut row_slot = vec![Slot::Free(usize::MAX); a.m];
+        for (i, &r) in c.rows.iter().enumerate() {
+            row_slot[r] = Slot::Dep(i);
+        }
+        let mut other_rows = Vec::with_capacity(a.m - nd);
+        for (r, s) in row_slot.iter_mut().enumerate() {
+            if let Slot::Free(k) = s {
+                *k = other_rows.len();
+                other_rows.push(r);
+            }
+        }
+        let mut cmat = Mat::<f64>::zeros(nd, nd);
+        let mut cz = Mat::<f64>::zeros(nd, nf);
+        let mut a_od = Vec::new();
+        let mut a_of = Vec::new();
+        for (j, &slot) in slots.iter().enumerate() {
+            for idx in a.colptr[j]..a.colptr[j + 1] {
+                let (r, v) = (a.rowval[idx], a.nzval[idx]);
+                match (row_slot[r], slot) {
+                    (Slot::Dep(i), Slot::Dep(d)) => cmat[(i, d)] += v,
+                    (Slot::Dep(i), Slot::Free(f)) => cz[(i, f)] += v,
+                    (Slot::Free(o), Slot::Dep(d)) => a_od.push((o, d, v)),
+                    (Slot::Free(o), Slot::Free(f)) => a_of.push((o, f, v)),
+                }
+            }
+        }
+        let lu = cmat.as_ref().partial_piv_lu();
+        // M = -C^-1 A[R, F]
+        lu.solve_in_place(cz.as_mut());
+        if (0..nf).any(|f| cz.col_as_slice(f).iter().any(|v| !v.is_finite())) {
+            return Err(SolverError::Invalid(
+                "condensing: the dependent block is singular".into(),
+            ));
+        }
+        let mt = Mat::<f64>::from_fn(nf, nd, |f, d| -cz[(d, f)]);
+        // P [M; I] transposed, columns ordered [dependent..., free...]
+        let mut pmt = Mat::<f64>::zeros(nf, n);
+        let col_of = |s: Slot| match s {
+            Slot::Dep(d) => d,
+            Slot::Free(f) => nd + f,
+        };
+        for j in 0..n {
+            for idx in p.colptr[j]..p.colptr[j + 1] {
+                let (i, v) = (p.rowval[idx], p.nzval[idx]);
+                // P_sym[i][j] (and [j][i]) times row j (row i) of [M; I]
+                let mut add = |target: usize, source: usize| match slots[source] {
+                    Slot::Dep(d) => {
+                        for f in 0..nf {
+                            let m = mt[(f, d)];
+                            pmt[(f, col_of(slots[target]))] += v * m;
+                        }
+                    }
+                    Slot::Free(f) => pmt[(f, col_of(slots[target]))] += v,
+                };
+                add(i, j);
+                if i != j {
+                    add(j, i);
+                }
+            }
+        }
+        // reduced Hessian M' (P[M; I])_D + (P[M; I])_F
+        let mut pr = pmt.as_ref().subcols(nd, nf).transpose().to_owned();
+        faer::linalg::matmul::matmul(
+            pr.as_mut(),
+            Accum::Add,
+            mt.as_ref(),
+            pmt.as_ref().subcols(0, nd).transpose(),
+            1.0,
+            Par::Seq,
+        );
+        let mut colptr = Vec::with_capacity(nf + 1);
+        let (mut rowval, mut nzval) = (Vec::new(), Vec::new());
+        colptr.push(0);
+        for j in 0..nf {
+            for i in 0..=j {
+                rowval.push(i);
+                nzval.push(0.5 * (pr[(i, j)] + pr[(j, i)]));
+            }
+            colptr.push(rowval.len());
+        }
+        let reduced_p = CscMatrix::new(nf, nf, colptr, rowval, nzval);
+        // reduced rows A[O, F] + A[O, D] M: dense where a row touches a dependent variable
+        let mut dense_rows: Vec<Option<Vec<f64>>> = vec![None; other_rows.len()];
+        for &(o, d, v) in &a_od {
+            let row = dense_rows[o].get_or_insert_with(|| vec![0.0; nf]);
+            for (f, rf) in row.iter_mut().enumerate() {
+                *rf += v * mt[(f, d)];
+            }
+        }
+        let mut triplets: Vec<(usize, usize, f64)> = Vec::new();
+        for &(o, f, v) in &a_of {
+            match dense_rows[o].as_mut() {
+                Some(row) => row[f] += v,
+                None => triplets.push((o, f, v)),
+            }
+        }
+        for (o, row) in dense_rows.iter().enumerate() {
+            if let Some(row) = row {
+                triplets.extend(row.iter().enumerate().map(|(f, &v)| (o, f, v)));
+            }
+        }
+        let reduced_a = csc_from_triplets(other_rows.len(), nf, triplets);
+        Ok(Self {
+            n,
+            m_eq,
+            slots,
+            dep_rows: c.rows.clone(),
+            other_rows,
+            lu,
+            mt,
+            p: p.clone(),
+            a_od,
+            reduced_p,
+            reduced_a,
+        })
+    }
+
+    /// Solve the condensed QP for gradient `q` and right-hand side `b` and expand the
+    /// solution and multipliers to the full QP, in the conventions of [`solve_csc`].
+    pub fn solve(
+        &self,
+        q: &[f64],
+        b: &[f64],
+        max_iter: Option<u32>,
+    ) -> Result<CscSolution, SolverError> {
+        let (n, nd) = (self.n, self.dep_rows.len());
+        let nf = n - nd;
+        // particular solution p = C^-1 b_R
+        let mut p0 = Mat::<f64>::from_fn(nd, 1, |i, _| b[self.dep_rows[i]]);
+        self.lu.solve_in_place(p0.as_mut());
+        let p0 = p0.col_as_slice(0).to_vec();
+        // v = P [p; 0] + q, split into dependent and free parts
+        let mut v = vec![0.0; n];
+        for (i, slot) in self.slots.iter().enumerate() {
+            v[position(*slot, nd)] = q[i];
+        }
+        self.sym_times(
+            |j| match self.slots[j] {
+                Slot::Dep(d) => p0[d],
+                Slot::Free(_) => 0.0,
+            },
+            &mut v,
+        );
+        let mut qr = v[nd..].to_vec();
+        for (f, qf) in qr.iter_mut().enumerate() {
+            *qf += (0..nd).map(|d| self.mt[(f, d)] * v[d]).sum::<f64>();
+        }
+        let mut br: Vec<f64> = self.other_rows.iter().map(|&r| b[r]).collect();
+        for &(o, d, val) in &self.a_od {
+            br[o] -= val * p0[d];
+        }
+        let m_eq_r = self.m_eq - nd;
+        let sol = solve_csc(&self.reduced_p, &qr, &self.reduced_a, &br, m_eq_r, max_iter)?;
+        // expand x
+        let mut x = vec![0.0; n];
+        for (i, slot) in self.slots.iter().enumerate() {
+            x[i] = match *slot {
+                Slot::Free(f) => sol.x[f],
+                Slot::Dep(d) => p0[d] + (0..nf).map(|f| self.mt[(f, d)] * sol.x[f]).sum::<f64>(),
+            };
+        }
+        // Clarabel's duals of the other rows, then z_R = -C^-T ((P x + q)_D + A[O,D]' z_O)
+        let z_o: Vec<f64> = sol
+            .y_eq
+            .iter()
+            .map(|v| -v)
+            .chain(sol.y_in.iter().copied())
+            .collect();
+        let mut r = vec![0.0; n];
+        for (i, slot) in self.slots.iter().enumerate() {
+            r[position(*slot, nd)] = q[i];
+        }
+        self.sym_times(|j| x[j], &mut r);
+        let mut rd = Mat::<f64>::from_fn(nd, 1, |d, _| r[d]);
+        for &(o, d, val) in &self.a_od {
+            rd[(d, 0)] += val * z_o[o];
+        }
+        self.lu.solve_transpose_in_place(rd.as_mut());
+        let mut z = vec![0.0; self.dep_rows.len() + self.other_rows.len()];
+        for (i, &row) in self.dep_rows.iter().enumerate() {
+            z[row] = -rd[(i, 0)];
+        }
+        for (o, &row) in self.other_rows.iter().enumerate() {
+            z[row] = z_o[o];
+        }
+        if x.iter().chain(&z).any(|v| !v.is_finite()) {
+            return Err(SolverError::QpFailed(
+                "condensed QP: non-finite expansion".into(),
+            ));
+        }
+        Ok(CscSolution {
+            x,
+            y_eq: z[..self.m_eq].iter().map(|v| -v).collect(),
+            y_in: z[self.m_eq..].to_vec(),
+            iterations: sol.iterations,
+        })
+    }
+
+    /// The full QP's Hessian (upper triangle).
+    pub fn hessian(&self) -> &CscMatrix<f64> {
+        &self.p
+    }
+
+    /// `out[position(slot(i))] += sum_j P_sym[i][j] x(j)` over the stored upper triangle.
+    fn sym_times(&self, x: impl Fn(usize) -> f64, out: &mut [f64]) {
+        let nd = self.dep_rows.len();
+        let p = &self.p;
+        for j in 0..p.n {
+            let xj = x(j);
+            for idx in p.colptr[j]..p.colptr[j + 1] {
+                let (i, v) = (p.rowval[idx], p.nzval[idx]);
+                out[position(self.slots[i], nd)] += v * xj;
+                if i != j {
+                    out[position(self.slots[j], nd)] += v * x(i);
+                }
+            }
+        }
+    }
+}
+
+/// Index in a vector ordered `[dependent..., free...]`.
+fn position(s: Slot, nd: usize) -> usize {
+    match s {
+        Slot::Dep(d) => d,
+        Slot::Free(f) => nd + f,
+    }
+}
+
+/// A CSC matrix from triplets (duplicates summed).
+fn csc_from_triplets(m: usize, n: usize, mut t: Vec<(usize, usize, f64)>) -> CscMatrix<f64> {
+    t.sort_unstable_by_key(|e| (e.1, e.0));
+    let mut colptr = vec![0usize; n + 1];
+    let (mut rowval, mut nzval): (Vec<usize>, Vec<f64>) = (Vec::new(), Vec::new());
+    let mut last = None;
+    for (r, c, v) in t {
+        if last == Some((r, c)) {
+            *nzval.last_mut().expect("a previous entry") += v;
+        } else {
+            rowval.push(r);
+            nzval.push(v);
+            colptr[c + 1] += 1;
+            last = Some((r, c));
+        }
+    }
+    for j in 0..n {
+        colptr[j + 1] += colptr[j];
+    }
+    CscMatrix::new(m, n, colptr, rowval, nzval)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::clarabel_qp::dense_to_csc;
+    use nalgebra::DMatrix;
+
+    /// A transcription-like QP: 4 "states" fixed by 4 equality rows, 3 "controls" with
+    /// bounds, one more equality row over everything.
+    #[test]
+    fn condensed_solution_and_multipliers_equal_the_full_qp() {
+        let n = 7;
+        let h = DMatrix::from_fn(n, n, |i, j| {
+            let base = if i == j { 2.0 + i as f64 * 0.3 } else { 0.0 };
+            base + 0.1 * ((i * 7 + j * 3) % 5) as f64 * 0.1
+                + 0.1 * ((j * 7 + i * 3) % 5) as f64 * 0.1
+        });
+        let h = 0.5 * (&h + h.transpose());
+        let p = dense_to_csc(&h, true);
+        let q: Vec<f64> = (0..n).map(|i| (i as f64 * 1.3).sin()).collect();
+        // rows: 4 state rows (dependent block lower-triangular plus couplings), 1 final
+        // equality, then bounds -0.2 <= u <= 0.2 on variables 4..7 (as A x + s = b rows)
+        let mut a = DMatrix::<f64>::zeros(5 + 6, n);
+        for i in 0..4 {
+            a[(i, i)] = 1.5;
+            if i > 0 {
+                a[(i, i - 1)] = -1.0;
+            }
+            a[(i, 4 + i % 3)] = 0.7;
+        }
+        for j in 0..n {
+            a[(4, j)] = 0.3 + 0.1 * j as f64;
+        }
+        for k in 0..3 {
+            a[(5 + 2 * k, 4 + k)] = 1.0;
+            a[(6 + 2 * k, 4 + k)] = -1.0;
+        }
+        let b = vec![0.5, -0.2, 0.3, 0.1, 0.4, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2];
+        let ac = dense_to_csc(&a, false);
+        let full = solve_csc(&p, &q, &ac, &b, 5, None).unwrap();
+        let cond = Condensing {
+            variables: vec![0, 1, 2, 3],
+            rows: vec![0, 1, 2, 3],
+        };
+        let cq = CondensedQp::new(&p, &ac, 5, &cond).unwrap();
+        let c = cq.solve(&q, &b, None).unwrap();
+        // some bound must be active for the test to mean something
+        assert!(full.y_in.iter().any(|&z| z > 1e-3), "{:?}", full.y_in);
+        for (u, v) in full.x.iter().zip(&c.x) {
+            assert!((u - v).abs() < 1e-6, "x {:?} vs {:?}", full.x, c.x);
+        }
+        for (u, v) in full.y_eq.iter().zip(&c.y_eq) {
+            assert!((u - v).abs() < 1e-6, "y_eq {:?} vs {:?}", full.y_eq, c.y_eq);
+        }
+        for (u, v) in full.y_in.iter().zip(&c.y_in) {
+            assert!((u - v).abs() < 1e-6, "y_in {:?} vs {:?}", full.y_in, c.y_in);
+        }
+    }
+
+    #[test]
+    fn a_singular_dependent_block_or_bad_declaration_is_an_error() {
+        let p = dense_to_csc(&DMatrix::identity(3, 3), true);
+        let mut a = DMatrix::<f64>::zeros(2, 3);
+        a[(0, 2)] = 1.0; // row 0 does not touch the dependent variable 0
+        a[(1, 1)] = 1.0;
+        let ac = dense_to_csc(&a, false);
+        let c = Condensing {
+            variables: vec![0],
+            rows: vec![0],
+        };
+        assert!(CondensedQp::new(&p, &ac, 2, &c).is_err());
+        let twice = Condensing {
+            variables: vec![0, 0],
+            rows: vec![0, 1],
+        };
+        assert!(CondensedQp::new(&p, &ac, 2, &twice).is_err());
+        let inequality_row = Condensing {
+            variables: vec![0],
+            rows: vec![1],
+        };
+        assert!(CondensedQp::new(&p, &ac, 1, &inequality_row).is_err());
+    }
+}
