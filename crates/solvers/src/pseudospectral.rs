@@ -1022,6 +1022,31 @@ mod tests {
     }
 
     #[test]
+    fn condensed_and_whole_qps_take_the_same_sqp_path() {
+        for col in [Collocation::Gauss, Collocation::Radau] {
+            let run = |condense: bool| {
+                let ps = Pseudospectral {
+                    collocation: col,
+                    nodes: 20,
+                    sqp: SparseSqpSettings::default().condense(condense),
+                };
+                ps.solve(
+                    &DoubleIntegrator,
+                    3.0,
+                    &|t| vec![t / 3.0, 1.0 / 3.0],
+                    &|_| vec![0.0],
+                    None,
+                )
+                .unwrap()
+            };
+            let (c, w) = (run(true), run(false));
+            assert!(c.status.is_converged() && w.status.is_converged());
+            assert_eq!(c.iterations, w.iterations, "{col:?}");
+            assert!((c.tf - w.tf).abs() < 1e-8, "{col:?}: {} vs {}", c.tf, w.tf);
+        }
+    }
+
+    #[test]
     fn double_integrator_is_bang_bang_in_two_seconds() {
         for col in [Collocation::Gauss, Collocation::Radau] {
             let ps = Pseudospectral {
