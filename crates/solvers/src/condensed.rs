@@ -367,7 +367,7 @@ mod tests {
     use nalgebra::DMatrix;
 
     /// A transcription-like QP: 4 "states" fixed by 4 equality rows, 3 "controls" with
-    /// bounds, one more equality row over everything.
+    /// bounds, one more equality row over everything; then also a bound on a state.
     #[test]
     fn condensed_solution_and_multipliers_equal_the_full_qp() {
         let n = 7;
@@ -380,41 +380,54 @@ mod tests {
         let p = dense_to_csc(&h, true);
         let q: Vec<f64> = (0..n).map(|i| (i as f64 * 1.3).sin()).collect();
         // rows: 4 state rows (dependent block lower-triangular plus couplings), 1 final
-        // equality, then bounds -0.2 <= u <= 0.2 on variables 4..7 (as A x + s = b rows)
-        let mut a = DMatrix::<f64>::zeros(5 + 6, n);
-        for i in 0..4 {
-            a[(i, i)] = 1.5;
-            if i > 0 {
-                a[(i, i - 1)] = -1.0;
+        // equality, bounds -0.2 <= u <= 0.2 on variables 4..7 (as A x + s = b rows) and,
+        // in the second round, a lower bound on the state x_3 just above its first value
+        let mut state_bound: Option<f64> = None;
+        for round in 0..2 {
+            let rows = 5 + 6 + usize::from(state_bound.is_some());
+            let mut a = DMatrix::<f64>::zeros(rows, n);
+            for i in 0..4 {
+                a[(i, i)] = 1.5;
+                if i > 0 {
+                    a[(i, i - 1)] = -1.0;
+                }
+                a[(i, 4 + i % 3)] = 0.7;
             }
-            a[(i, 4 + i % 3)] = 0.7;
-        }
-        for j in 0..n {
-            a[(4, j)] = 0.3 + 0.1 * j as f64;
-        }
-        for k in 0..3 {
-            a[(5 + 2 * k, 4 + k)] = 1.0;
-            a[(6 + 2 * k, 4 + k)] = -1.0;
-        }
-        let b = vec![0.5, -0.2, 0.3, 0.1, 0.4, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2];
-        let ac = dense_to_csc(&a, false);
-        let full = solve_csc(&p, &q, &ac, &b, 5, None).unwrap();
-        let cond = Condensing {
-            variables: vec![0, 1, 2, 3],
-            rows: vec![0, 1, 2, 3],
-        };
-        let cq = CondensedQp::new(&p, &ac, 5, &cond).unwrap();
-        let c = cq.solve(&q, &b, None).unwrap();
-        // some bound must be active for the test to mean something
-        assert!(full.y_in.iter().any(|&z| z > 1e-3), "{:?}", full.y_in);
-        for (u, v) in full.x.iter().zip(&c.x) {
-            assert!((u - v).abs() < 1e-6, "x {:?} vs {:?}", full.x, c.x);
-        }
-        for (u, v) in full.y_eq.iter().zip(&c.y_eq) {
-            assert!((u - v).abs() < 1e-6, "y_eq {:?} vs {:?}", full.y_eq, c.y_eq);
-        }
-        for (u, v) in full.y_in.iter().zip(&c.y_in) {
-            assert!((u - v).abs() < 1e-6, "y_in {:?} vs {:?}", full.y_in, c.y_in);
+            for j in 0..n {
+                a[(4, j)] = 0.3 + 0.1 * j as f64;
+            }
+            for k in 0..3 {
+                a[(5 + 2 * k, 4 + k)] = 1.0;
+                a[(6 + 2 * k, 4 + k)] = -1.0;
+            }
+            let mut b = vec![0.5, -0.2, 0.3, 0.1, 0.4, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2];
+            if let Some(ub) = state_bound {
+                a[(11, 3)] = -1.0;
+                b.push(ub);
+            }
+            let ac = dense_to_csc(&a, false);
+            let full = solve_csc(&p, &q, &ac, &b, 5, None).expect("full QP");
+            let cond = Condensing {
+                variables: vec![0, 1, 2, 3],
+                rows: vec![0, 1, 2, 3],
+            };
+            let cq = CondensedQp::new(&p, &ac, 5, &cond).unwrap();
+            let c = cq.solve(&q, &b, None).unwrap();
+            // some bound must be active for the test to mean something
+            assert!(full.y_in.iter().any(|&z| z > 1e-3), "{:?}", full.y_in);
+            if round == 1 {
+                assert!(full.y_in[6] > 1e-4, "state bound inactive: {:?}", full.y_in);
+            }
+            for (u, v) in full.x.iter().zip(&c.x) {
+                assert!((u - v).abs() < 1e-6, "x {:?} vs {:?}", full.x, c.x);
+            }
+            for (u, v) in full.y_eq.iter().zip(&c.y_eq) {
+                assert!((u - v).abs() < 1e-6, "y_eq {:?} vs {:?}", full.y_eq, c.y_eq);
+            }
+            for (u, v) in full.y_in.iter().zip(&c.y_in) {
+                assert!((u - v).abs() < 1e-6, "y_in {:?} vs {:?}", full.y_in, c.y_in);
+            }
+            state_bound = Some(-(full.x[3] + 0.01));
         }
     }
 
