@@ -29,6 +29,12 @@ pub enum SqpStatus {
     Infeasible,
     /// The line search found no decrease along the SQP direction.
     LineSearchFailure,
+    /// The line search accepted only short steps (`alpha < 0.01`) for
+    /// [`SqpSettings::stall_window`] iterations while the objective moved by less than
+    /// [`SqpSettings::stall_change`] (relative): the QP model has stopped predicting the
+    /// merit function (e.g. active constraints switching between neighbouring points).
+    /// Only after a feasible iterate; the best feasible iterate is returned.
+    Stalled,
     /// The QP subproblem failed.
     QpFailure(String),
     /// The problem's functions failed or returned non-finite values.
@@ -123,6 +129,9 @@ pub enum HessianApproximation {
     Exact,
 }
 
+/// Accepted step lengths below this count as short for [`SqpStatus::Stalled`].
+const STALL_ALPHA: f64 = 0.01;
+
 /// SQP settings (builder-style setters, like Clarabel's settings builder).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SqpSettings {
@@ -140,6 +149,13 @@ pub struct SqpSettings {
     pub elastic_penalty: f64,
     /// QP Hessian.
     pub hessian: HessianApproximation,
+    /// Stop as [`SqpStatus::Stalled`] after this many consecutive short steps with the
+    /// objective stagnant (0: never).
+    #[serde(default)]
+    pub stall_window: usize,
+    /// Largest relative objective change over the stall window.
+    #[serde(default)]
+    pub stall_change: f64,
 }
 
 impl Default for SqpSettings {
@@ -152,6 +168,8 @@ impl Default for SqpSettings {
             max_backtracks: 30,
             elastic_penalty: 1e4,
             hessian: HessianApproximation::Bfgs,
+            stall_window: 0,
+            stall_change: 0.0,
         }
     }
 }
@@ -386,6 +404,9 @@ impl<Q: QpSolver> Sqp<Q> {
         let mut status = SqpStatus::MaxIterations;
         let mut kkt = KktResiduals::default();
         let mut iterations = 0;
+        // consecutive short steps and the objective before them
+        let mut short_steps = 0usize;
+        let mut f_before_short = f64::INFINITY;
         let sparse = prob
             .jacobian_structure()
             .filter(|st| st.iter().all(|&(r, c)| r < m_eq + m_in && c < n));
@@ -730,7 +751,23 @@ impl<Q: QpSolver> Sqp<Q> {
             };
             prev = Some((x.clone(), grad_l_new));
             x = pt.x.clone();
+            if alpha < STALL_ALPHA {
+                if short_steps == 0 {
+                    f_before_short = cur.f;
+                }
+                short_steps += 1;
+            } else {
+                short_steps = 0;
+            }
             cur = pt;
+            if s.stall_window > 0
+                && short_steps >= s.stall_window
+                && (f_before_short - cur.f).abs() <= s.stall_change * (1.0 + cur.f.abs())
+                && best.as_ref().is_some_and(|b| b.2 <= s.feas_tol)
+            {
+                status = SqpStatus::Stalled;
+                break;
+            }
         }
         if !status.is_converged() {
             if let Some((bx, bf, _, bk)) = best {

@@ -395,3 +395,43 @@ fn exact_hessian_and_sparse_jacobian() {
     assert!(exact.iterations <= 20, "{} iterations", exact.iterations);
     assert!(exact.kkt.stationarity < 1e-6 && exact.kkt.feasibility < 1e-9);
 }
+
+#[test]
+fn short_steps_with_a_stagnant_objective_stop_as_stalled() {
+    // min x^2 + y^2 with an Armijo constant of nearly 1: only steps of about 1e-6 pass the
+    // line search, so the objective creeps (the pattern the stall test is for)
+    let problem = || Fns {
+        dims: NlpDims {
+            n: 2,
+            m_eq: 0,
+            m_in: 0,
+        },
+        lb: vec![f64::NEG_INFINITY; 2],
+        ub: vec![f64::INFINITY; 2],
+        f: |x| x[0] * x[0] + x[1] * x[1],
+        g: |x, g| {
+            g[0] = 2.0 * x[0];
+            g[1] = 2.0 * x[1];
+        },
+        c: |_, _, _| {},
+        j: |_, _, _| {},
+    };
+    let settings = SqpSettings {
+        armijo: 1.0 - 1e-6,
+        max_iter: 40,
+        ..SqpSettings::default()
+    };
+    let stalled = Sqp::new(SqpSettings {
+        stall_window: 5,
+        stall_change: 1e-2,
+        ..settings.clone()
+    })
+    .solve(&mut problem(), &[1.0, 1.0], None);
+    assert_eq!(stalled.status, SqpStatus::Stalled);
+    assert!(stalled.iterations < 10, "{} iterations", stalled.iterations);
+    assert!(stalled.f < 2.0, "no progress: f = {}", stalled.f);
+    // without a stall window the same creep runs to the iteration limit
+    let creeping = Sqp::new(settings).solve(&mut problem(), &[1.0, 1.0], None);
+    assert_eq!(creeping.status, SqpStatus::MaxIterations);
+    assert!(creeping.f > 1.0, "f = {}", creeping.f);
+}

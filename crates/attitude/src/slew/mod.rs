@@ -436,6 +436,14 @@ const COARSE_TOL: f64 = 1e-6;
 /// Iteration limit of the coarse polish.
 const COARSE_MAX_ITER: usize = 200;
 
+/// The coarse polish stops as stalled after this many consecutive short line-search steps
+/// with `t_f` stagnant to [`COARSE_STALL_CHANGE`] (a creep along the torque bound as the
+/// active points switch between neighbours: the fine solve on the evaluation points takes
+/// over from the best feasible iterate).
+const COARSE_STALL_WINDOW: usize = 5;
+/// Relative `t_f` change below which the coarse polish counts as stagnant.
+const COARSE_STALL_CHANGE: f64 = 1e-6;
+
 /// Coarse-grid branches within this relative `t_f` of the coarse winner are also solved on
 /// the evaluation points.
 const REFINE_MARGIN: f64 = 2e-3;
@@ -525,6 +533,13 @@ pub fn solve(m: &Maneuver, s: &SlewSettings) -> Result<SlewSolution, AttitudeErr
     let coarse_sqp = SqpSettings {
         tol: s.sqp.tol.max(COARSE_TOL),
         max_iter: polish_sqp.max_iter.min(COARSE_MAX_ITER),
+        // (on the evaluation points themselves the polish is the fine solve's start)
+        stall_window: if s.points > EXPLORE_POINTS && s.explore_iterations > 0 {
+            COARSE_STALL_WINDOW
+        } else {
+            0
+        },
+        stall_change: COARSE_STALL_CHANGE,
         ..polish_sqp.clone()
     };
     let mut cands: Vec<(usize, Run)> = Vec::new();
