@@ -251,7 +251,10 @@ impl QpSolver for GoldfarbIdnani {
             // a row counts as violated beyond round-off of its own terms
             let xn = x.amax();
             let viol_tol = |i: usize| 1e-13 * (1.0 + qp.b_in[i].abs() + row_norm[i] * xn);
-            if (0..mi).all(|i| slack(&x, i) >= -viol_tol(i)) {
+            // every slack in one matrix-vector product (the rows of a column-major matrix
+            // are strided: one pass instead of a dot product per row and test)
+            let slacks = &qp.a_in * &x - &qp.b_in;
+            if (0..mi).all(|i| slacks[i] >= -viol_tol(i)) {
                 break;
             }
             excluded.iter_mut().for_each(|e| *e = false);
@@ -260,7 +263,7 @@ impl QpSolver for GoldfarbIdnani {
                 let mut ip = None;
                 let mut ss = 0.0;
                 for i in 0..mi {
-                    let si = slack(&x, i);
+                    let si = slacks[i];
                     if !active[i] && !excluded[i] && si < ss && si < -viol_tol(i) {
                         ss = si;
                         ip = Some(i);
