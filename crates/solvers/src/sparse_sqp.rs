@@ -432,6 +432,7 @@ impl SparseSqp {
             evaluations: ev,
             jacobians: jc,
             hessian: Vec::new(),
+            last: pt.x.clone(),
         };
         for k in 0..s.max_iter {
             // derivatives at the iterate
@@ -869,6 +870,7 @@ fn failed(x0: &[f64], status: SqpStatus) -> SqpResult {
         evaluations: 0,
         jacobians: 0,
         hessian: Vec::new(),
+        last: x0.to_vec(),
     }
 }
 

@@ -118,6 +118,10 @@ pub struct SqpResult {
     pub jacobians: usize,
     /// The final quasi-Newton Hessian, row-major `n x n` (to warm-start a related solve).
     pub hessian: Vec<f64>,
+    /// The last iterate (equal to `x` when converged; where [`SqpResult::hessian`] was
+    /// built, so the point to continue a stopped solve from).
+    #[serde(default)]
+    pub last: Vec<f64>,
 }
 
 /// Where the QP Hessian comes from.
@@ -365,6 +369,7 @@ impl<Q: QpSolver> Sqp<Q> {
             evaluations: 0,
             jacobians: 0,
             hessian: vec![],
+            last: x0.to_vec(),
         };
         if x0.len() != n || lb.len() != n || ub.len() != n {
             return fail(
@@ -783,6 +788,7 @@ impl<Q: QpSolver> Sqp<Q> {
                     evaluations: evals,
                     jacobians: jacs,
                     hessian: b.transpose().as_slice().to_vec(),
+                    last: x.as_slice().to_vec(),
                 };
             }
         }
@@ -797,6 +803,7 @@ impl<Q: QpSolver> Sqp<Q> {
             evaluations: evals,
             jacobians: jacs,
             hessian: b.transpose().as_slice().to_vec(),
+            last: x.as_slice().to_vec(),
         }
     }
 }

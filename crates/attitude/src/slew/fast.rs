@@ -1,5 +1,6 @@
 //! A planner-specific evaluator of `q, q', q''` on a fixed grid, for the inner loop of the
-//! NLP (values and dual-number Jacobians at every iteration).
+//! NLP (the torque values at every evaluation; the Jacobian's derivatives come from
+//! [`super::tangent`], the exact Hessian's from second-order duals through this code).
 //!
 //! Same mathematics as [`QuatBezier::jet`] (and tested against it), arranged for speed:
 //! each factor's unit axis `u_i` and half angle rate `h_i = |omega_i| / 2` are computed once

@@ -35,6 +35,7 @@ mod extremum;
 mod fast;
 mod problem;
 mod starts;
+mod tangent;
 pub use starts::starts;
 
 use problem::Profile;
@@ -340,6 +341,8 @@ fn par_map<I: Sync, R: Send>(threads: usize, items: &[I], f: impl Fn(&I) -> R + 
 #[derive(Clone)]
 struct Run {
     violation: f64,
+    /// The last iterate (where `hessian` belongs).
+    last: Vec<f64>,
     hessian: Vec<f64>,
     status: SqpStatus,
     x: Vec<f64>,
@@ -389,6 +392,7 @@ fn run_sqp_from(
         f: r.f,
         iterations: r.iterations,
         violation: r.kkt.feasibility,
+        last: scaled.unscale(&r.last),
         hessian: r.hessian,
     }
 }
@@ -571,7 +575,7 @@ pub fn solve(m: &Maneuver, s: &SlewSettings) -> Result<SlewSolution, AttitudeErr
             m,
             &layout,
             (&coarse, &[]),
-            &run.x,
+            &run.last,
             Some(&run.hessian),
             &coarse_sqp,
             s.qp,

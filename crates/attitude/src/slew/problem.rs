@@ -2,6 +2,7 @@
 //! derivatives (forward-mode num-dual, `DualSVec64<N>`).
 use super::extremum;
 use super::fast::Prepared;
+use super::tangent::{Scratch, Tangent, TorqueTangent};
 use super::{Maneuver, Pin};
 use crate::bernstein::cumulative;
 use crate::boundary::{match_boundary, BoundaryCondition};
@@ -285,9 +286,13 @@ fn torque_of_jet<T: Scalar>(m: &Maneuver, jet: [crate::Quat<T>; 3], lam: [T; 3])
 /// The NLP over the free decision variables: `min t_f` s.t. torque bounds at `taus`
 /// (two rows per axis and point, normalised by the bound) and speed-law positivity.
 ///
-/// Jacobians use forward-mode duals over the *effective* variables -- the free boundary
-/// derivatives and the three polynomial coefficients of the speed law -- and the constant
-/// map from the law's parameters to its coefficients (all laws here are linear in `p`).
+/// Jacobians are taken over the *effective* variables -- the free boundary derivatives and
+/// the three polynomial coefficients of the speed law -- and mapped to the law's parameters
+/// by the constant coefficient map (all laws here are linear in `p`). Forward-mode duals
+/// give `d omega / d(effective)` through the boundary matching once per Jacobian; at each
+/// point the jet's derivatives with respect to the factors' `omega` and the torque's
+/// linearisation are plain `f64` ([`super::tangent`]), about 2.5x cheaper per point than
+/// carrying 15 dual components through every quaternion product (order 7).
 pub struct SlewNlp<'a> {
     man: &'a Maneuver,
     layout: &'a Layout,
@@ -464,7 +469,17 @@ impl<'a> SlewNlp<'a> {
         };
         let curve = curve_from_parts(self.man, self.layout, &boundary, &qd)
             .map_err(|e| SolverError::Invalid(e.to_string()))?;
-        let prep = Prepared::new(&curve, &self.identity);
+        // the factors in f64 and d omega / d(effective variables), once per Jacobian
+        let omega: Vec<[f64; 3]> = curve.omega().iter().map(|w| w.map(|v| v.re)).collect();
+        let tangent = Tangent::new(curve.q0().re(), &omega, &self.identity);
+        let domega: Vec<[f64; N]> = tangent
+            .indices()
+            .flat_map(|i| curve.omega()[i])
+            .map(|v| {
+                let e = v.eps.unwrap_generic(Const::<N>, U1);
+                std::array::from_fn(|k| e[k])
+            })
+            .collect();
         // law rows: duals over the free law parameters directly (cheap, no curve)
         let mut pl: Vec<DualSVec64<N>> = full[nb..]
             .iter()
@@ -475,7 +490,9 @@ impl<'a> SlewNlp<'a> {
         }
         let law = self.law_rows(&pl);
         let np = self.n_point_rows();
-        let mut cache: Option<(usize, [DualSVec64<N>; 6])> = None;
+        let (mut g, mut scratch) = (Vec::new(), Scratch::default());
+        // (point key, d(six slack rows) / d(effective variables))
+        let mut cache: Option<(usize, [[f64; N]; 6])> = None;
         for (row, &r) in rows.iter().enumerate() {
             for c in 0..nf {
                 j_in[(row, c)] = 0.0;
@@ -484,19 +501,44 @@ impl<'a> SlewNlp<'a> {
                 let (j, series) = self.point_of_row(r);
                 if cache.as_ref().is_none_or(|c| c.0 != j) {
                     let (tau, basis) = self.point(j, moving_taus);
-                    let t = torque_of_jet(
-                        self.man,
-                        prep.jet2(&basis),
-                        qd.eval(DualSVec64::<N>::from(tau)),
-                    );
-                    let mut six = [DualSVec64::<N>::from(0.0); 6];
-                    self.rows_of_torque(t, &mut six);
+                    let jet = tangent.jet2(&basis, &mut g, &mut scratch);
+                    let lam = q.eval(tau);
+                    let tt = TorqueTangent::new(&self.man.body, jet, [lam[0], lam[1]]);
+                    // d T / d x_eff: through the factors, then the law's direct part
+                    let mut dt = [[0.0; N]; 3];
+                    for (gj, dw) in g.iter().zip(&domega) {
+                        let d = tt.along(gj, [0.0; 2]);
+                        for axis in 0..3 {
+                            for (acc, &w) in dt[axis].iter_mut().zip(dw) {
+                                *acc += d[axis] * w;
+                            }
+                        }
+                    }
+                    // lambda = c0 + c1 tau + c2 tau^2
+                    let dlaw = [[1.0, 0.0], [tau, 1.0], [tau * tau, 2.0 * tau]];
+                    for (k, dl) in dlaw.iter().enumerate() {
+                        let d = tt.along_law(*dl);
+                        for axis in 0..3 {
+                            dt[axis][nbf + k] += d[axis];
+                        }
+                    }
+                    let mut six = [[0.0; N]; 6];
+                    for axis in 0..3 {
+                        let (hi, lo) = (
+                            -1.0 / self.man.bounds.max[axis],
+                            -1.0 / self.man.bounds.min[axis],
+                        );
+                        for k in 0..N {
+                            six[2 * axis][k] = dt[axis][k] * hi;
+                            six[2 * axis + 1][k] = dt[axis][k] * lo;
+                        }
+                    }
                     cache = Some((j, six));
                 }
                 let Some((_, six)) = cache.as_ref() else {
                     continue;
                 };
-                let e = six[series].eps.unwrap_generic(Const::<N>, U1);
+                let e = &six[series];
                 for (ei, &k) in self.free_boundary.iter().enumerate() {
                     j_in[(row, k)] = e[ei];
                 }
@@ -800,6 +842,75 @@ mod tests {
                     "row {k} col {col}: {} vs {fd}",
                     j[(k, col)]
                 );
+            }
+        }
+    }
+
+    /// The Jacobian (f64 tangents of the factors, chained through d omega / dx) equals
+    /// forward-mode duals over the free variables pushed through the generic curve and
+    /// torque, for both orders and laws, rest and nonzero end rates, a full inertia and a
+    /// pinned jerk.
+    #[test]
+    fn jacobian_equals_duals_over_the_free_variables() {
+        type D = DualSVec64<17>;
+        let body = RigidBody::new([[3.0, 0.1, -0.2], [0.1, 1.0, 0.05], [-0.2, 0.05, 2.0]]).unwrap();
+        let pin = Pin {
+            at_end: true,
+            derivative: 2,
+            value: [0.01, -0.02, 0.0],
+        };
+        for (order, law, w, pins) in [
+            (5, SpeedLawKind::Eq20, 0.0, vec![]),
+            (5, SpeedLawKind::Eq36, 0.1, vec![]),
+            (7, SpeedLawKind::Eq20, 0.1, vec![]),
+            (7, SpeedLawKind::Eq36, 0.0, vec![pin]),
+        ] {
+            let m = Maneuver::new(
+                body,
+                TorqueBounds::new([-0.9, -1.0, -1.1], [1.0, 0.8, 1.2]).unwrap(),
+                [0.0, 0.0, 0.0, 1.0],
+                [0.5, -0.5, 0.5, 0.5],
+                [w, -w, 0.5 * w],
+                [0.0, w, w],
+            )
+            .unwrap();
+            let layout = Layout::new(order, law, &pins).unwrap();
+            let nf = layout.free.len();
+            let nb = 6 * layout.orders_per_end();
+            let mut x: Vec<f64> = (0..nf).map(|i| 0.3 * ((i as f64) * 1.7).sin()).collect();
+            for (k, &i) in layout.free.iter().enumerate() {
+                if i >= nb {
+                    x[k] = [0.2, 0.25, 0.3][(i - nb) % 3];
+                }
+            }
+            let taus = linspace(13);
+            let mut nlp = SlewNlp::new(&m, &layout, taus.clone());
+            let dims = nlp.dims();
+            let rows: Vec<usize> = (0..dims.m_in).collect();
+            let mut je = DMatrix::zeros(0, nf);
+            let mut j = DMatrix::zeros(rows.len(), nf);
+            nlp.jacobian(&x, &rows, &mut je, &mut j).unwrap();
+            let xd: Vec<D> = (0..nf)
+                .map(|i| D::new(x[i], Derivative::derivative_generic(Const::<17>, U1, i)))
+                .collect();
+            let full = layout.full(&xd);
+            let curve = curve_of(&m, &layout, &full).unwrap();
+            let p = layout.law_params(&full);
+            for (k, &tau) in taus.iter().enumerate() {
+                let t = torque_with_basis(&m, layout.law, p, &curve, tau, &cumulative(order, tau));
+                let mut six = [D::from(0.0); 6];
+                slack_rows(&m, t, &mut six);
+                for (series, v) in six.iter().enumerate() {
+                    let e = v.eps.unwrap_generic(Const::<17>, U1);
+                    for c in 0..nf {
+                        let got = j[(6 * k + series, c)];
+                        assert!(
+                            (got - e[c]).abs() < 1e-10 * (1.0 + e[c].abs()),
+                            "order {order} {law:?} tau {tau} row {series} col {c}: {got} vs {}",
+                            e[c]
+                        );
+                    }
+                }
             }
         }
     }
