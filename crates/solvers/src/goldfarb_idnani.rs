@@ -17,8 +17,17 @@ pub struct GoldfarbIdnani {
 
 const EPS: f64 = f64::EPSILON;
 
+/// `sqrt(a^2 + b^2)`: the plain formula inside the range where the squares can neither
+/// overflow nor underflow (every Givens rotation of the IDVD QPs; libm's `hypot` showed in
+/// profiles), `f64::hypot` outside it.
+#[inline]
 fn hypot(a: f64, b: f64) -> f64 {
-    a.hypot(b)
+    let m = a.abs().max(b.abs());
+    if m > 1e-150 && m < 1e150 {
+        (a * a + b * b).sqrt()
+    } else {
+        a.hypot(b)
+    }
 }
 
 struct Work {

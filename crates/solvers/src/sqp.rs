@@ -571,12 +571,10 @@ impl<Q: QpSolver> Sqp<Q> {
                 }
             };
             let mut elastic = false;
-            let first = self
-                .qp
-                .solve(&build(false, None))
-                .and_then(|sol| verified(&build(false, None), sol));
+            let qp0 = build(false, None);
+            let first = self.qp.solve(&qp0).and_then(|sol| verified(&qp0, sol));
             let first = match first {
-                Err(SolverError::QpFailed(_)) => ClarabelQp::default().solve(&build(false, None)),
+                Err(SolverError::QpFailed(_)) => ClarabelQp::default().solve(&qp0),
                 r => r,
             };
             let sol = match first {

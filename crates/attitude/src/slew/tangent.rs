@@ -127,23 +127,42 @@ impl Tangent {
                 ]
             }));
         }
+        // (the first prefix is the constant q0 and the last suffix the identity: their
+        // products skip the zero derivative terms)
+        let q0 = self.q0;
+        let left = |p: &Jet2, f: usize, x: &Jet2| -> Jet2 {
+            if f == 0 {
+                [q0 * x[0], q0 * x[1], q0 * x[2]]
+            } else {
+                jmul(p, x)
+            }
+        };
         s.prefix.clear();
-        s.prefix.push([self.q0, ZERO, ZERO]);
+        s.prefix.push([q0, ZERO, ZERO]);
         for f in 0..nf {
-            let next = jmul(&s.prefix[f], &s.factor[f]);
+            let next = left(&s.prefix[f], f, &s.factor[f]);
             s.prefix.push(next);
         }
         s.suffix.clear();
         s.suffix.resize(nf + 1, [ZERO; 3]);
         s.suffix[nf] = [Quat::identity(), ZERO, ZERO];
         for f in (0..nf).rev() {
-            s.suffix[f] = jmul(&s.factor[f], &s.suffix[f + 1]);
+            s.suffix[f] = if f + 1 == nf {
+                s.factor[f]
+            } else {
+                jmul(&s.factor[f], &s.suffix[f + 1])
+            };
         }
         g.clear();
         for f in 0..nf {
             for c in 0..3 {
-                let right = jmul(&s.dfactor[f][c], &s.suffix[f + 1]);
-                g.push(jmul(&s.prefix[f], &right));
+                let d = &s.dfactor[f][c];
+                let right = if f + 1 == nf {
+                    *d
+                } else {
+                    jmul(d, &s.suffix[f + 1])
+                };
+                g.push(left(&s.prefix[f], f, &right));
             }
         }
         s.prefix[nf]
