@@ -4,10 +4,40 @@
 //! active-set QP is measured against in the same run, the exact-Hessian rows the baseline of
 //! the BFGS default, the one-thread rows the baseline of the starts run on every core.
 //!
+//! The `jacobian` group times one NLP Jacobian (all torque rows) at a start point: the
+//! planner's f64 tangents against the dual-number reference in the same run.
+//!
 //! `cargo bench --bench slew`
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use idvd::attitude::slew::{solve, Feasibility, QpBackend, SlewSettings};
+use idvd::attitude::slew::{solve, starts, Feasibility, Layout, QpBackend, SlewNlp, SlewSettings};
+use idvd::core::trajectory::linspace;
+use idvd::core::SpeedLawKind;
 use idvd::reproduce::PAPER;
+use idvd::solvers::Nlp;
+use nalgebra::DMatrix;
+
+fn jacobian(c: &mut Criterion) {
+    let m = PAPER[0].maneuver();
+    let mut g = c.benchmark_group("jacobian");
+    for order in [5usize, 7] {
+        let layout = Layout::new(order, SpeedLawKind::Eq20, &[]).unwrap();
+        let x = starts(&m, &layout, 1, 1, false).unwrap()[0].clone();
+        for n in [25usize, 100] {
+            let mut nlp = SlewNlp::new(&m, &layout, linspace(n));
+            let d = nlp.dims();
+            let rows: Vec<usize> = (0..6 * n).collect();
+            let mut je = DMatrix::zeros(0, d.n);
+            let mut j = DMatrix::zeros(rows.len(), d.n);
+            g.bench_function(BenchmarkId::new(format!("order{order}_tangent"), n), |b| {
+                b.iter(|| nlp.jacobian(&x, &rows, &mut je, &mut j).unwrap())
+            });
+            g.bench_function(BenchmarkId::new(format!("order{order}_duals"), n), |b| {
+                b.iter(|| nlp.jacobian_with_duals(&x, &rows, &mut j).unwrap())
+            });
+        }
+    }
+    g.finish();
+}
 
 fn bench(c: &mut Criterion) {
     let m = PAPER[0].maneuver();
@@ -72,5 +102,5 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench);
+criterion_group!(benches, jacobian, bench);
 criterion_main!(benches);

@@ -291,7 +291,7 @@ fn torque_of_jet<T: Scalar>(m: &Maneuver, jet: [crate::Quat<T>; 3], lam: [T; 3])
 /// by the constant coefficient map (all laws here are linear in `p`). Forward-mode duals
 /// give `d omega / d(effective)` through the boundary matching once per Jacobian; at each
 /// point the jet's derivatives with respect to the factors' `omega` and the torque's
-/// linearisation are plain `f64` ([`super::tangent`]), about 2.5x cheaper per point than
+/// linearisation are plain `f64` (the private `tangent` module), about 2.5x cheaper per point than
 /// carrying 15 dual components through every quaternion product (order 7).
 pub struct SlewNlp<'a> {
     man: &'a Maneuver,
@@ -556,6 +556,86 @@ impl<'a> SlewNlp<'a> {
         Ok(())
     }
 
+    /// The reference Jacobian: duals over the effective variables through every
+    /// quaternion product of the curve (what [`SlewNlp::jacobian_with_duals`] runs).
+    fn jacobian_dual_n<const N: usize>(
+        &self,
+        x: &[f64],
+        rows: &[usize],
+        j_in: &mut DMatrix<f64>,
+        moving_taus: &[f64],
+    ) -> Result<(), SolverError> {
+        let nf = x.len();
+        let nb = 6 * self.layout.orders_per_end();
+        let full = self.layout.full(x);
+        // effective variables: free boundary derivatives, then c0, c1, c2
+        let nbf = self.free_boundary.len();
+        let mut boundary: Vec<DualSVec64<N>> = full[..nb]
+            .iter()
+            .map(|&v| DualSVec64::<N>::from(v))
+            .collect();
+        for (e, &k) in self.free_boundary.iter().enumerate() {
+            let i = self.layout.free[k];
+            boundary[i] = Self::seed::<N>(full[i], e);
+        }
+        let q = self.layout.law.quadratic(&full[nb..]);
+        let qd = Quadratic {
+            c0: Self::seed::<N>(q.c0, nbf),
+            c1: Self::seed::<N>(q.c1, nbf + 1),
+            c2: Self::seed::<N>(q.c2, nbf + 2),
+        };
+        let curve = curve_from_parts(self.man, self.layout, &boundary, &qd)
+            .map_err(|e| SolverError::Invalid(e.to_string()))?;
+        let prep = Prepared::new(&curve, &self.identity);
+        // law rows: duals over the free law parameters directly (cheap, no curve)
+        let mut pl: Vec<DualSVec64<N>> = full[nb..]
+            .iter()
+            .map(|&v| DualSVec64::<N>::from(v))
+            .collect();
+        for (e, &k) in self.free_law.iter().enumerate() {
+            pl[self.layout.free[k] - nb] = Self::seed::<N>(full[self.layout.free[k]], e);
+        }
+        let law = self.law_rows(&pl);
+        let np = self.n_point_rows();
+        let mut cache: Option<(usize, [DualSVec64<N>; 6])> = None;
+        for (row, &r) in rows.iter().enumerate() {
+            for c in 0..nf {
+                j_in[(row, c)] = 0.0;
+            }
+            if r < np {
+                let (j, series) = self.point_of_row(r);
+                if cache.as_ref().is_none_or(|c| c.0 != j) {
+                    let (tau, basis) = self.point(j, moving_taus);
+                    let t = torque_of_jet(
+                        self.man,
+                        prep.jet2(&basis),
+                        qd.eval(DualSVec64::<N>::from(tau)),
+                    );
+                    let mut six = [DualSVec64::<N>::from(0.0); 6];
+                    self.rows_of_torque(t, &mut six);
+                    cache = Some((j, six));
+                }
+                let Some((_, six)) = cache.as_ref() else {
+                    continue;
+                };
+                let e = six[series].eps.unwrap_generic(Const::<N>, U1);
+                for (ei, &k) in self.free_boundary.iter().enumerate() {
+                    j_in[(row, k)] = e[ei];
+                }
+                for (li, &k) in self.free_law.iter().enumerate() {
+                    let m = self.coeff_map[li];
+                    j_in[(row, k)] = e[nbf] * m[0] + e[nbf + 1] * m[1] + e[nbf + 2] * m[2];
+                }
+            } else {
+                let e = law[r - np].eps.unwrap_generic(Const::<N>, U1);
+                for (li, &k) in self.free_law.iter().enumerate() {
+                    j_in[(row, k)] = e[li];
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// Lagrangian Hessian over the effective variables with second-order duals
     /// (`Dual2SVec64`), mapped to the free variables by the linear coefficient map.
     fn hessian_n<const N: usize>(
@@ -670,6 +750,26 @@ macro_rules! dispatch {
 
 /// Largest number of free variables the exact-derivative path supports.
 pub const MAX_FREE: usize = 48;
+
+impl SlewNlp<'_> {
+    /// The Jacobian of `rows` as [`Nlp::jacobian`] computes it, but with forward-mode duals
+    /// over the effective variables carried through every quaternion product of the curve
+    /// (the straightforward way, about 2.5x slower per point at order 7): the reference the
+    /// tangent Jacobian is tested and benchmarked against.
+    pub fn jacobian_with_duals(
+        &mut self,
+        x: &[f64],
+        rows: &[usize],
+        j_in: &mut DMatrix<f64>,
+    ) -> Result<(), SolverError> {
+        let ne = self.free_boundary.len() + 3;
+        let taus = self.moving_taus(x)?;
+        dispatch!(
+            ne.max(self.free_law.len()),
+            self.jacobian_dual_n::<N>(x, rows, j_in, &taus)
+        )
+    }
+}
 
 impl Nlp for SlewNlp<'_> {
     fn dims(&self) -> NlpDims {
@@ -890,6 +990,12 @@ mod tests {
             let mut je = DMatrix::zeros(0, nf);
             let mut j = DMatrix::zeros(rows.len(), nf);
             nlp.jacobian(&x, &rows, &mut je, &mut j).unwrap();
+            // the dual-number reference Jacobian agrees on every row (torque and law rows)
+            let mut jr = DMatrix::zeros(rows.len(), nf);
+            nlp.jacobian_with_duals(&x, &rows, &mut jr).unwrap();
+            for (a, b) in j.iter().zip(jr.iter()) {
+                assert!((a - b).abs() < 1e-10 * (1.0 + b.abs()), "{a} vs {b}");
+            }
             let xd: Vec<D> = (0..nf)
                 .map(|i| D::new(x[i], Derivative::derivative_generic(Const::<17>, U1, i)))
                 .collect();
