@@ -441,17 +441,14 @@ impl<'a> SlewNlp<'a> {
         DualSVec64::<N>::new(v, Derivative::derivative_generic(Const::<N>, U1, i))
     }
 
-    fn jacobian_n<const N: usize>(
+    /// The curve and speed-law polynomial with duals over the effective variables (free
+    /// boundary derivatives, then `c0, c1, c2`).
+    #[allow(clippy::type_complexity)]
+    fn dual_curve<const N: usize>(
         &self,
-        x: &[f64],
-        rows: &[usize],
-        j_in: &mut DMatrix<f64>,
-        moving_taus: &[f64],
-    ) -> Result<(), SolverError> {
-        let nf = x.len();
+        full: &[f64],
+    ) -> Result<(QuatBezier<DualSVec64<N>>, Quadratic<DualSVec64<N>>), SolverError> {
         let nb = 6 * self.layout.orders_per_end();
-        let full = self.layout.full(x);
-        // effective variables: free boundary derivatives, then c0, c1, c2
         let nbf = self.free_boundary.len();
         let mut boundary: Vec<DualSVec64<N>> = full[..nb]
             .iter()
@@ -469,18 +466,22 @@ impl<'a> SlewNlp<'a> {
         };
         let curve = curve_from_parts(self.man, self.layout, &boundary, &qd)
             .map_err(|e| SolverError::Invalid(e.to_string()))?;
-        // the factors in f64 and d omega / d(effective variables), once per Jacobian
-        let omega: Vec<[f64; 3]> = curve.omega().iter().map(|w| w.map(|v| v.re)).collect();
-        let tangent = Tangent::new(curve.q0().re(), &omega, &self.identity);
-        let domega: Vec<[f64; N]> = tangent
-            .indices()
-            .flat_map(|i| curve.omega()[i])
-            .map(|v| {
-                let e = v.eps.unwrap_generic(Const::<N>, U1);
-                std::array::from_fn(|k| e[k])
-            })
-            .collect();
-        // law rows: duals over the free law parameters directly (cheap, no curve)
+        Ok((curve, qd))
+    }
+
+    /// Fill the Jacobian of `rows`, given `six(tau, basis)`: the derivatives of a point's six
+    /// torque rows with respect to the effective variables (law rows: duals over the free law
+    /// parameters directly, cheap, no curve).
+    fn fill_jacobian<const N: usize>(
+        &self,
+        full: &[f64],
+        rows: &[usize],
+        j_in: &mut DMatrix<f64>,
+        moving_taus: &[f64],
+        mut six: impl FnMut(f64, &[[f64; 4]]) -> [[f64; N]; 6],
+    ) {
+        let nb = 6 * self.layout.orders_per_end();
+        let nbf = self.free_boundary.len();
         let mut pl: Vec<DualSVec64<N>> = full[nb..]
             .iter()
             .map(|&v| DualSVec64::<N>::from(v))
@@ -490,55 +491,22 @@ impl<'a> SlewNlp<'a> {
         }
         let law = self.law_rows(&pl);
         let np = self.n_point_rows();
-        let (mut g, mut scratch) = (Vec::new(), Scratch::default());
-        // (point key, d(six slack rows) / d(effective variables))
+        // (point key, its six rows): rows of one point are adjacent
         let mut cache: Option<(usize, [[f64; N]; 6])> = None;
         for (row, &r) in rows.iter().enumerate() {
-            for c in 0..nf {
+            for c in 0..j_in.ncols() {
                 j_in[(row, c)] = 0.0;
             }
             if r < np {
                 let (j, series) = self.point_of_row(r);
                 if cache.as_ref().is_none_or(|c| c.0 != j) {
                     let (tau, basis) = self.point(j, moving_taus);
-                    let jet = tangent.jet2(&basis, &mut g, &mut scratch);
-                    let lam = q.eval(tau);
-                    let tt = TorqueTangent::new(&self.man.body, jet, [lam[0], lam[1]]);
-                    // d T / d x_eff: through the factors, then the law's direct part
-                    let mut dt = [[0.0; N]; 3];
-                    for (gj, dw) in g.iter().zip(&domega) {
-                        let d = tt.along(gj, [0.0; 2]);
-                        for axis in 0..3 {
-                            for (acc, &w) in dt[axis].iter_mut().zip(dw) {
-                                *acc += d[axis] * w;
-                            }
-                        }
-                    }
-                    // lambda = c0 + c1 tau + c2 tau^2
-                    let dlaw = [[1.0, 0.0], [tau, 1.0], [tau * tau, 2.0 * tau]];
-                    for (k, dl) in dlaw.iter().enumerate() {
-                        let d = tt.along_law(*dl);
-                        for axis in 0..3 {
-                            dt[axis][nbf + k] += d[axis];
-                        }
-                    }
-                    let mut six = [[0.0; N]; 6];
-                    for axis in 0..3 {
-                        let (hi, lo) = (
-                            -1.0 / self.man.bounds.max[axis],
-                            -1.0 / self.man.bounds.min[axis],
-                        );
-                        for k in 0..N {
-                            six[2 * axis][k] = dt[axis][k] * hi;
-                            six[2 * axis + 1][k] = dt[axis][k] * lo;
-                        }
-                    }
-                    cache = Some((j, six));
+                    cache = Some((j, six(tau, &basis)));
                 }
-                let Some((_, six)) = cache.as_ref() else {
+                let Some((_, rows6)) = cache.as_ref() else {
                     continue;
                 };
-                let e = &six[series];
+                let e = &rows6[series];
                 for (ei, &k) in self.free_boundary.iter().enumerate() {
                     j_in[(row, k)] = e[ei];
                 }
@@ -553,6 +521,68 @@ impl<'a> SlewNlp<'a> {
                 }
             }
         }
+    }
+
+    fn jacobian_n<const N: usize>(
+        &self,
+        x: &[f64],
+        rows: &[usize],
+        j_in: &mut DMatrix<f64>,
+        moving_taus: &[f64],
+    ) -> Result<(), SolverError> {
+        let nb = 6 * self.layout.orders_per_end();
+        let full = self.layout.full(x);
+        let nbf = self.free_boundary.len();
+        let (curve, _) = self.dual_curve::<N>(&full)?;
+        let q = self.layout.law.quadratic(&full[nb..]);
+        // the factors in f64 and d omega / d(effective variables), once per Jacobian
+        let omega: Vec<[f64; 3]> = curve.omega().iter().map(|w| w.map(|v| v.re)).collect();
+        let tangent = Tangent::new(curve.q0().re(), &omega, &self.identity);
+        let domega: Vec<[f64; N]> = tangent
+            .indices()
+            .flat_map(|i| curve.omega()[i])
+            .map(|v| {
+                let e = v.eps.unwrap_generic(Const::<N>, U1);
+                std::array::from_fn(|k| e[k])
+            })
+            .collect();
+        let (mut g, mut scratch) = (Vec::new(), Scratch::default());
+        self.fill_jacobian(&full, rows, j_in, moving_taus, |tau, basis| {
+            let jet = tangent.jet2(basis, &mut g, &mut scratch);
+            let lam = q.eval(tau);
+            let tt = TorqueTangent::new(&self.man.body, jet, [lam[0], lam[1]]);
+            // d T / d x_eff: through the factors, then the law's direct part
+            let mut dt = [[0.0; N]; 3];
+            for (gj, dw) in g.iter().zip(&domega) {
+                let d = tt.along(gj, [0.0; 2]);
+                for axis in 0..3 {
+                    for (acc, &w) in dt[axis].iter_mut().zip(dw) {
+                        *acc += d[axis] * w;
+                    }
+                }
+            }
+            // lambda = c0 + c1 tau + c2 tau^2
+            let dlaw = [[1.0, 0.0], [tau, 1.0], [tau * tau, 2.0 * tau]];
+            for (k, dl) in dlaw.iter().enumerate() {
+                let d = tt.along_law(*dl);
+                for axis in 0..3 {
+                    dt[axis][nbf + k] += d[axis];
+                }
+            }
+            // the slack rows are affine in T (see `slack_rows`)
+            let mut six = [[0.0; N]; 6];
+            for axis in 0..3 {
+                let (hi, lo) = (
+                    -1.0 / self.man.bounds.max[axis],
+                    -1.0 / self.man.bounds.min[axis],
+                );
+                for k in 0..N {
+                    six[2 * axis][k] = dt[axis][k] * hi;
+                    six[2 * axis + 1][k] = dt[axis][k] * lo;
+                }
+            }
+            six
+        });
         Ok(())
     }
 
@@ -565,74 +595,22 @@ impl<'a> SlewNlp<'a> {
         j_in: &mut DMatrix<f64>,
         moving_taus: &[f64],
     ) -> Result<(), SolverError> {
-        let nf = x.len();
-        let nb = 6 * self.layout.orders_per_end();
         let full = self.layout.full(x);
-        // effective variables: free boundary derivatives, then c0, c1, c2
-        let nbf = self.free_boundary.len();
-        let mut boundary: Vec<DualSVec64<N>> = full[..nb]
-            .iter()
-            .map(|&v| DualSVec64::<N>::from(v))
-            .collect();
-        for (e, &k) in self.free_boundary.iter().enumerate() {
-            let i = self.layout.free[k];
-            boundary[i] = Self::seed::<N>(full[i], e);
-        }
-        let q = self.layout.law.quadratic(&full[nb..]);
-        let qd = Quadratic {
-            c0: Self::seed::<N>(q.c0, nbf),
-            c1: Self::seed::<N>(q.c1, nbf + 1),
-            c2: Self::seed::<N>(q.c2, nbf + 2),
-        };
-        let curve = curve_from_parts(self.man, self.layout, &boundary, &qd)
-            .map_err(|e| SolverError::Invalid(e.to_string()))?;
+        let (curve, qd) = self.dual_curve::<N>(&full)?;
         let prep = Prepared::new(&curve, &self.identity);
-        // law rows: duals over the free law parameters directly (cheap, no curve)
-        let mut pl: Vec<DualSVec64<N>> = full[nb..]
-            .iter()
-            .map(|&v| DualSVec64::<N>::from(v))
-            .collect();
-        for (e, &k) in self.free_law.iter().enumerate() {
-            pl[self.layout.free[k] - nb] = Self::seed::<N>(full[self.layout.free[k]], e);
-        }
-        let law = self.law_rows(&pl);
-        let np = self.n_point_rows();
-        let mut cache: Option<(usize, [DualSVec64<N>; 6])> = None;
-        for (row, &r) in rows.iter().enumerate() {
-            for c in 0..nf {
-                j_in[(row, c)] = 0.0;
-            }
-            if r < np {
-                let (j, series) = self.point_of_row(r);
-                if cache.as_ref().is_none_or(|c| c.0 != j) {
-                    let (tau, basis) = self.point(j, moving_taus);
-                    let t = torque_of_jet(
-                        self.man,
-                        prep.jet2(&basis),
-                        qd.eval(DualSVec64::<N>::from(tau)),
-                    );
-                    let mut six = [DualSVec64::<N>::from(0.0); 6];
-                    self.rows_of_torque(t, &mut six);
-                    cache = Some((j, six));
-                }
-                let Some((_, six)) = cache.as_ref() else {
-                    continue;
-                };
-                let e = six[series].eps.unwrap_generic(Const::<N>, U1);
-                for (ei, &k) in self.free_boundary.iter().enumerate() {
-                    j_in[(row, k)] = e[ei];
-                }
-                for (li, &k) in self.free_law.iter().enumerate() {
-                    let m = self.coeff_map[li];
-                    j_in[(row, k)] = e[nbf] * m[0] + e[nbf + 1] * m[1] + e[nbf + 2] * m[2];
-                }
-            } else {
-                let e = law[r - np].eps.unwrap_generic(Const::<N>, U1);
-                for (li, &k) in self.free_law.iter().enumerate() {
-                    j_in[(row, k)] = e[li];
-                }
-            }
-        }
+        self.fill_jacobian::<N>(&full, rows, j_in, moving_taus, |tau, basis| {
+            let t = torque_of_jet(
+                self.man,
+                prep.jet2(basis),
+                qd.eval(DualSVec64::<N>::from(tau)),
+            );
+            let mut six = [DualSVec64::<N>::from(0.0); 6];
+            self.rows_of_torque(t, &mut six);
+            six.map(|v| {
+                let e = v.eps.unwrap_generic(Const::<N>, U1);
+                std::array::from_fn(|k| e[k])
+            })
+        });
         Ok(())
     }
 
