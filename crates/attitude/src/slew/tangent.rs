@@ -4,10 +4,10 @@
 //!
 //! Forward-mode duals over all the NLP's variables carry 9 (order 5) or 15 (order 7)
 //! derivative components through every quaternion product of the curve, although factor
-//! `i` depends on `omega_i` only. Here the jet is the product
+//! `i` depends on `omega_i` only. Here the jet of the curve of Eq. 7 is the product
 //! `q0 * E_1 * ... * E_n` of factor jets `E_i = [E, b1 E W, b2 E W - rho b1^2 E]`
-//! (`E = exp(b0 omega_i / 2)`, `W = omega_i / 2`, `rho = |omega_i|^2 / 4`; truncated
-//! Taylor products, Leibniz rule), so
+//! (Eqs. 15-16 with the half-angle exp of Eq. 9, errata item 3: `E = exp(b0 omega_i / 2)`,
+//! `W = omega_i / 2`, `rho = |omega_i|^2 / 4`; truncated Taylor products, Leibniz rule), so
 //! `d jet / d omega_i = P_{i-1} * dE_i * S_{i+1}` with the prefix products `P` and the suffix
 //! products `S`: two jet products per derivative direction, in `f64`. The chain to the NLP's
 //! variables (`d omega / dx`, from duals through the boundary matching, once per Jacobian)
