@@ -160,6 +160,11 @@ pub struct SqpSettings {
     /// Largest relative objective change over the stall window.
     #[serde(default)]
     pub stall_change: f64,
+    /// Non-monotone line search (Grippo, Lampariello & Lucidi 1986): the Armijo test
+    /// compares with the largest merit of the last `nonmonotone` accepted iterates instead
+    /// of the current one (0 or 1: monotone).
+    #[serde(default)]
+    pub nonmonotone: usize,
 }
 
 impl Default for SqpSettings {
@@ -174,6 +179,7 @@ impl Default for SqpSettings {
             hessian: HessianApproximation::Bfgs,
             stall_window: 0,
             stall_change: 0.0,
+            nonmonotone: 0,
         }
     }
 }
@@ -411,6 +417,8 @@ impl<Q: QpSolver> Sqp<Q> {
         let mut iterations = 0;
         // consecutive short steps and the objective before them
         let mut short_steps = 0usize;
+        // (f, violation) of the last accepted iterates, for the non-monotone reference
+        let mut history: std::collections::VecDeque<(f64, f64)> = std::collections::VecDeque::new();
         let mut f_before_short = f64::INFINITY;
         let sparse = prob
             .jacobian_structure()
@@ -679,6 +687,14 @@ impl<Q: QpSolver> Sqp<Q> {
             }
             let (v1, _) = violation(&cur);
             let phi0 = cur.f + mu * v1;
+            if history.len() >= s.nonmonotone.max(1) {
+                history.pop_front();
+            }
+            history.push_back((cur.f, v1));
+            let phi_ref = history
+                .iter()
+                .map(|&(f, v)| f + mu * v)
+                .fold(phi0, f64::max);
             let dd = g.dot(&d) - mu * v1 * (1.0 - xi);
             if feas <= s.feas_tol && !elastic && -dd <= 1e-14 * (1.0 + phi0.abs()) {
                 // the QP model predicts no decrease beyond round-off: a KKT point to working precision
@@ -710,7 +726,7 @@ impl<Q: QpSolver> Sqp<Q> {
                 }
                 let (vt, _) = violation(&pt);
                 let phit = pt.f + mu * vt;
-                if phit <= phi0 + s.armijo * alpha * dd.min(0.0) || (dd >= 0.0 && phit < phi0) {
+                if phit <= phi_ref + s.armijo * alpha * dd.min(0.0) || (dd >= 0.0 && phit < phi0) {
                     accepted = Some(pt);
                     break;
                 }
@@ -728,7 +744,7 @@ impl<Q: QpSolver> Sqp<Q> {
                         if let Ok(ps) = evaluate(prob, &xs, m_eq, m_in) {
                             evals += 1;
                             let (vs, _) = violation(&ps);
-                            if ps.f + mu * vs <= phi0 + s.armijo * dd.min(0.0) {
+                            if ps.f + mu * vs <= phi_ref + s.armijo * dd.min(0.0) {
                                 accepted = Some(ps);
                                 break;
                             }

@@ -435,3 +435,56 @@ fn short_steps_with_a_stagnant_objective_stop_as_stalled() {
     assert_eq!(creeping.status, SqpStatus::MaxIterations);
     assert!(creeping.f > 1.0, "f = {}", creeping.f);
 }
+
+/// Maratos' example: `min 2 (x1^2 + x2^2 - 1) - x1` on the unit circle, solution `(1, 0)`,
+/// where full SQP steps raise the l1 merit near the solution.
+fn maratos() -> Fns {
+    Fns {
+        dims: NlpDims {
+            n: 2,
+            m_eq: 1,
+            m_in: 0,
+        },
+        lb: vec![f64::NEG_INFINITY; 2],
+        ub: vec![f64::INFINITY; 2],
+        f: |x| 2.0 * (x[0] * x[0] + x[1] * x[1] - 1.0) - x[0],
+        g: |x, g| {
+            g[0] = 4.0 * x[0] - 1.0;
+            g[1] = 4.0 * x[1];
+        },
+        c: |x, ce, _| ce[0] = x[0] * x[0] + x[1] * x[1] - 1.0,
+        j: |x, je, _| {
+            je[(0, 0)] = 2.0 * x[0];
+            je[(0, 1)] = 2.0 * x[1];
+        },
+    }
+}
+
+#[test]
+fn nonmonotone_line_search_reaches_the_same_solutions() {
+    for window in [0usize, 8] {
+        let settings = SqpSettings {
+            nonmonotone: window,
+            ..SqpSettings::default()
+        };
+        let r = Sqp::new(settings.clone()).solve(&mut hs71(), &[1.0, 5.0, 5.0, 1.0], None);
+        assert!(r.status.is_converged(), "window {window}: {:?}", r.status);
+        assert!(
+            (r.f - 17.014_017_3).abs() < 1e-6,
+            "window {window}: f = {}",
+            r.f
+        );
+        let r = Sqp::new(settings).solve(&mut maratos(), &[0.8f64.cos(), 0.8f64.sin()], None);
+        assert!(r.status.is_converged(), "window {window}: {:?}", r.status);
+        assert!(
+            (r.x[0] - 1.0).abs() < 1e-7 && r.x[1].abs() < 1e-7,
+            "window {window}: x = {:?}",
+            r.x
+        );
+        assert!(
+            r.iterations < 30,
+            "window {window}: {} iterations",
+            r.iterations
+        );
+    }
+}
