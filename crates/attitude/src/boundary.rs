@@ -36,42 +36,53 @@ pub struct BoundaryCondition<T> {
     pub rates: Vec<[T; 3]>,
 }
 
-fn qmul_series<T: Scalar>(a: &[Quat<T>], b: &[Quat<T>], len: usize) -> Vec<Quat<T>> {
+/// Product of two quaternion series that both start at the identity, truncated to `len`
+/// terms; `b` has no terms of orders `1..b_lead` (the factor `exp(v beta_m)` starts at
+/// `tau^m`) and `a` none of orders `1..a_lead`. The identity terms and the known zeros are
+/// not multiplied: for order 7 this is 4 quaternion products per end instead of 30, which
+/// matters when the scalars are dual numbers (the Jacobian's boundary matching).
+fn qmul_unit_series<T: Scalar>(
+    a: &[Quat<T>],
+    a_lead: usize,
+    b: &[Quat<T>],
+    b_lead: usize,
+    len: usize,
+) -> Vec<Quat<T>> {
+    debug_assert!(a[0] == Quat::identity() && b[0] == Quat::identity());
     let mut out = vec![Quat::<T>::zero(); len];
-    for (i, ai) in a.iter().enumerate().take(len) {
-        for (j, bj) in b.iter().enumerate().take(len - i) {
-            out[i + j] = out[i + j] + *ai * *bj;
+    out[0] = Quat::identity();
+    for m in 1..len {
+        let mut acc = a[m] + b[m];
+        for i in a_lead..m.saturating_sub(b_lead).saturating_add(1) {
+            acc = acc + a[i] * b[m - i];
         }
+        out[m] = acc;
     }
     out
 }
 
-/// Series of `exp(v beta(u))` for a fixed rotation vector `v` and a scalar series `beta`
-/// with `beta[0] = 0`: `cos(|v| beta / 2) + [v/|v|, 0] sin(|v| beta / 2)` expanded as
-/// `sum_p W^p beta^p / p!`, `W = [v/2, 0]`, `W^2 = -|v|^2/4`.
-fn exp_series<T: Scalar>(v: [T; 3], beta: &[T], len: usize) -> Vec<Quat<T>> {
+/// Series of `exp(v beta(u))` for a fixed rotation vector `v` and a constant scalar series
+/// `beta` with `beta[0] = 0`: `cos(|v| beta / 2) + [v/|v|, 0] sin(|v| beta / 2)` expanded as
+/// `sum_p W^p beta^p / p!`, `W = [v/2, 0]`, `W^2 = -|v|^2/4`. The powers of `beta` are plain
+/// `f64` and their known zeros are skipped: only `W^p / p!` carries `v`'s derivatives.
+fn exp_series<T: Scalar>(v: [T; 3], beta: &[f64], len: usize) -> Vec<Quat<T>> {
     let rho = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) * T::cst(0.25);
     let half = T::cst(0.5);
     let w = Quat::pure([v[0] * half, v[1] * half, v[2] * half]);
     let mut out = vec![Quat::<T>::zero(); len];
-    let mut power = vec![T::zero(); len];
-    power[0] = T::one();
+    out[0] = Quat::identity();
+    let mut power = vec![0.0; len];
+    power[0] = 1.0;
     let mut coef = T::one(); // (-rho)^floor(p/2) / p!
-    for p in 0..len {
-        if p > 0 {
-            power = series::mul(&power, beta, len);
-            coef *= T::cst(1.0 / p as f64);
-            if p % 2 == 0 {
-                coef = -coef * rho;
-            }
+    for p in 1..len {
+        power = series::mul(&power, beta, len);
+        coef *= T::cst(1.0 / p as f64);
+        if p % 2 == 0 {
+            coef = -coef * rho;
         }
-        for k in 0..len {
-            let term = if p % 2 == 0 {
-                Quat::real(coef * power[k])
-            } else {
-                w * (coef * power[k])
-            };
-            out[k] = out[k] + term;
+        for (k, &b) in power.iter().enumerate().filter(|(_, &b)| b != 0.0) {
+            let c = coef * T::cst(b);
+            out[k] = out[k] + if p % 2 == 0 { Quat::real(c) } else { w * c };
         }
     }
     out
@@ -152,13 +163,11 @@ pub fn match_boundary<T: Scalar>(
         )));
     }
     let len = k + 1;
-    let betas: Vec<Vec<T>> = (1..=k)
+    let betas: Vec<Vec<f64>> = (1..=k)
         .map(|m| {
-            cumulative_power_coefficients(n, m)
-                .into_iter()
-                .take(len)
-                .map(T::cst)
-                .collect()
+            let mut c = cumulative_power_coefficients(n, m);
+            c.truncate(len);
+            c
         })
         .collect();
 
@@ -175,7 +184,7 @@ pub fn match_boundary<T: Scalar>(
         let c = T::cst(2.0 / binom(n, m));
         let v = [diff.x * c, diff.y * c, diff.z * c];
         omega[m - 1] = v;
-        known = qmul_series(&known, &exp_series(v, &betas[m - 1], len), len);
+        known = qmul_unit_series(&known, 1, &exp_series(v, &betas[m - 1], len), m, len);
     }
 
     // end: qf^{-1} q(1 - sigma), rates and speed law seen backwards
@@ -199,9 +208,11 @@ pub fn match_boundary<T: Scalar>(
         let diff = d1[m] - known[m];
         let c = T::cst(-2.0 / binom(n, m));
         let nu = [diff.x * c, diff.y * c, diff.z * c];
-        known = qmul_series(
+        known = qmul_unit_series(
             &exp_series([-nu[0], -nu[1], -nu[2]], &betas[m - 1], len),
+            m,
             &known,
+            1,
             len,
         );
         let w = suffix.rotate(nu);
