@@ -290,9 +290,10 @@ fn torque_of_jet<T: Scalar>(m: &Maneuver, jet: [crate::Quat<T>; 3], lam: [T; 3])
 /// the three polynomial coefficients of the speed law -- and mapped to the law's parameters
 /// by the constant coefficient map (all laws here are linear in `p`). Forward-mode duals
 /// give `d omega / d(effective)` through the boundary matching once per Jacobian; at each
-/// point the jet's derivatives with respect to the factors' `omega` and the torque's
-/// linearisation are plain `f64` (the private `tangent` module), about 2.5x cheaper per point than
-/// carrying 15 dual components through every quaternion product (order 7).
+/// point the derivatives of the torque components its working rows need with respect to the
+/// factors' `omega` are plain `f64`, in reverse mode through the jet product (the private
+/// `tangent` module): about 4x cheaper per point than carrying 15 dual components through
+/// every quaternion product (order 7).
 pub struct SlewNlp<'a> {
     man: &'a Maneuver,
     layout: &'a Layout,
@@ -469,16 +470,17 @@ impl<'a> SlewNlp<'a> {
         Ok((curve, qd))
     }
 
-    /// Fill the Jacobian of `rows`, given `six(tau, basis)`: the derivatives of a point's six
-    /// torque rows with respect to the effective variables (law rows: duals over the free law
-    /// parameters directly, cheap, no curve).
+    /// Fill the Jacobian of `rows`, given `six(tau, basis, axes)`: the derivatives of a
+    /// point's torque rows with respect to the effective variables, needed for the rows of
+    /// the torque axes flagged in `axes` (the others may be left zero; law rows: duals over
+    /// the free law parameters directly, cheap, no curve).
     fn fill_jacobian<const N: usize>(
         &self,
         full: &[f64],
         rows: &[usize],
         j_in: &mut DMatrix<f64>,
         moving_taus: &[f64],
-        mut six: impl FnMut(f64, &[[f64; 4]]) -> [[f64; N]; 6],
+        mut six: impl FnMut(f64, &[[f64; 4]], [bool; 3]) -> [[f64; N]; 6],
     ) {
         let nb = 6 * self.layout.orders_per_end();
         let nbf = self.free_boundary.len();
@@ -501,7 +503,15 @@ impl<'a> SlewNlp<'a> {
                 let (j, series) = self.point_of_row(r);
                 if cache.as_ref().is_none_or(|c| c.0 != j) {
                     let (tau, basis) = self.point(j, moving_taus);
-                    cache = Some((j, six(tau, &basis)));
+                    // the axes of this point's rows (they are adjacent in `rows`)
+                    let mut axes = [false; 3];
+                    for &r2 in &rows[row..] {
+                        if r2 >= np || self.point_of_row(r2).0 != j {
+                            break;
+                        }
+                        axes[self.point_of_row(r2).1 / 2] = true;
+                    }
+                    cache = Some((j, six(tau, &basis, axes)));
                 }
                 let Some((_, rows6)) = cache.as_ref() else {
                     continue;
@@ -547,17 +557,18 @@ impl<'a> SlewNlp<'a> {
             })
             .collect();
         let (mut g, mut scratch) = (Vec::new(), Scratch::default());
-        self.fill_jacobian(&full, rows, j_in, moving_taus, |tau, basis| {
-            let jet = tangent.jet2(basis, &mut g, &mut scratch);
+        self.fill_jacobian(&full, rows, j_in, moving_taus, |tau, basis, axes| {
+            let jet = tangent.prepare(basis, &mut scratch);
             let lam = q.eval(tau);
             let tt = TorqueTangent::new(&self.man.body, jet, [lam[0], lam[1]]);
-            // d T / d x_eff: through the factors, then the law's direct part
+            // d T / d x_eff: through the factors (reverse mode, one pull-back per torque
+            // axis a row of this point needs), then the law's direct part
             let mut dt = [[0.0; N]; 3];
-            for (gj, dw) in g.iter().zip(&domega) {
-                let d = tt.along(gj, [0.0; 2]);
-                for axis in 0..3 {
+            for axis in (0..3).filter(|&a| axes[a]) {
+                tangent.pullback(&scratch, &tt.covector(axis), &mut g);
+                for (&d, dw) in g.iter().zip(&domega) {
                     for (acc, &w) in dt[axis].iter_mut().zip(dw) {
-                        *acc += d[axis] * w;
+                        *acc += d * w;
                     }
                 }
             }
@@ -598,7 +609,7 @@ impl<'a> SlewNlp<'a> {
         let full = self.layout.full(x);
         let (curve, qd) = self.dual_curve::<N>(&full)?;
         let prep = Prepared::new(&curve, &self.identity);
-        self.fill_jacobian::<N>(&full, rows, j_in, moving_taus, |tau, basis| {
+        self.fill_jacobian::<N>(&full, rows, j_in, moving_taus, |tau, basis, _| {
             let t = torque_of_jet(
                 self.man,
                 prep.jet2(basis),
@@ -973,6 +984,18 @@ mod tests {
             nlp.jacobian_with_duals(&x, &rows, &mut jr).unwrap();
             for (a, b) in j.iter().zip(jr.iter()) {
                 assert!((a - b).abs() < 1e-10 * (1.0 + b.abs()), "{a} vs {b}");
+            }
+            // a working set that needs one torque axis at some points and two at others
+            // (reverse mode pulls back only those): the same rows as the full Jacobian
+            let some: Vec<usize> = (0..dims.m_in)
+                .filter(|&r| r >= 6 * taus.len() || (r % 6 == (r / 6) % 6) || r % 6 == 3)
+                .collect();
+            let mut js = DMatrix::zeros(some.len(), nf);
+            nlp.jacobian(&x, &some, &mut je, &mut js).unwrap();
+            for (i, &r) in some.iter().enumerate() {
+                for c in 0..nf {
+                    assert_eq!(js[(i, c)], j[(r, c)], "subset row {r} col {c}");
+                }
             }
             let xd: Vec<D> = (0..nf)
                 .map(|i| D::new(x[i], Derivative::derivative_generic(Const::<17>, U1, i)))

@@ -9,10 +9,15 @@
 //! (Eqs. 15-16 with the half-angle exp of Eq. 9, errata item 3: `E = exp(b0 omega_i / 2)`,
 //! `W = omega_i / 2`, `rho = |omega_i|^2 / 4`; truncated Taylor products, Leibniz rule), so
 //! `d jet / d omega_i = P_{i-1} * dE_i * S_{i+1}` with the prefix products `P` and the suffix
-//! products `S`: two jet products per derivative direction, in `f64`. The chain to the NLP's
-//! variables (`d omega / dx`, from duals through the boundary matching, once per Jacobian)
-//! is applied to the three torque components at the end. Tested against forward-mode duals
-//! through the generic curve and torque (here, and for the whole Jacobian in `problem`).
+//! products `S`, in `f64`. The Jacobian runs this in reverse: each torque component the
+//! point's working rows need is a covector on the jet ([`TorqueTangent::covector`]), pulled
+//! back through the prefix and suffix to the factors ([`Tangent::pullback`]): 12 quaternion
+//! products per factor and torque axis instead of 36 per factor for the three forward
+//! directions, and most points of a working set need one or two axes. The chain to the
+//! NLP's variables (`d omega / dx`, from duals through the boundary matching, once per
+//! Jacobian) is applied at the end. Tested against forward-mode duals through the generic
+//! curve and torque, and the reverse mode against the forward tangents (here; the whole
+//! Jacobian, also on a working set of one or two axes per point, in `problem`).
 use crate::quaternion::cross;
 use crate::{Quat, RigidBody};
 
@@ -97,9 +102,10 @@ impl Tangent {
         self.factors.iter().map(|f| f.0)
     }
 
-    /// `[q, q', q'']` at the point with cumulative basis `basis`, and in `g[3 f + c]` its
-    /// derivative with respect to component `c` of the `f`-th kept factor.
-    pub fn jet2(&self, basis: &[[f64; 4]], g: &mut Vec<Jet2>, s: &mut Scratch) -> Jet2 {
+    /// `[q, q', q'']` at the point with cumulative basis `basis`; keeps the factor jets,
+    /// their derivatives and the prefix and suffix products in `s` for
+    /// [`Tangent::pullback`].
+    pub fn prepare(&self, basis: &[[f64; 4]], s: &mut Scratch) -> Jet2 {
         let nf = self.factors.len();
         s.factor.clear();
         s.dfactor.clear();
@@ -129,18 +135,15 @@ impl Tangent {
         }
         // (the first prefix is the constant q0 and the last suffix the identity: their
         // products skip the zero derivative terms)
-        let q0 = self.q0;
-        let left = |p: &Jet2, f: usize, x: &Jet2| -> Jet2 {
-            if f == 0 {
-                [q0 * x[0], q0 * x[1], q0 * x[2]]
-            } else {
-                jmul(p, x)
-            }
-        };
         s.prefix.clear();
-        s.prefix.push([q0, ZERO, ZERO]);
+        s.prefix.push([self.q0, ZERO, ZERO]);
         for f in 0..nf {
-            let next = left(&s.prefix[f], f, &s.factor[f]);
+            let next = if f == 0 {
+                let q0 = self.q0;
+                s.factor[0].map(|x| q0 * x)
+            } else {
+                jmul(&s.prefix[f], &s.factor[f])
+            };
             s.prefix.push(next);
         }
         s.suffix.clear();
@@ -153,6 +156,57 @@ impl Tangent {
                 jmul(&s.factor[f], &s.suffix[f + 1])
             };
         }
+        s.prefix[nf]
+    }
+
+    /// Reverse mode through the jet product: with a covector `cov` on `[q, q', q'']` (a
+    /// linear functional `sum_o <cov_o, d q^(o)>`, e.g. one torque component's linearisation,
+    /// [`TorqueTangent::covector`]), `out[3 f + c]` is its derivative with respect to
+    /// component `c` of the `f`-th kept factor at the point of the last [`Tangent::prepare`].
+    ///
+    /// `<g, P D S> = <P* g S*, D>` for quaternions (`<a, b>` the 4-vector dot), so on jets
+    /// of derivatives (Leibniz: `(P D S)_o = sum o! / (a! b! e!) P_a D_b S_e`)
+    /// `sum_o <g_o, (P D S)_o> = sum_b <K_b, D_b>` with `L_j = sum_a C(a+j, a) P_a* g_(a+j)`
+    /// and `K_b = sum_e C(b+e, b) L_(b+e) S_e*`: 12 quaternion products per factor and
+    /// functional, against 36 for the three forward directions of a factor.
+    pub fn pullback(&self, s: &Scratch, cov: &Jet2, out: &mut Vec<f64>) {
+        let nf = self.factors.len();
+        out.clear();
+        for f in 0..nf {
+            let p = &s.prefix[f];
+            let l = if f == 0 {
+                cov.map(|g| p[0].conj() * g)
+            } else {
+                let pc = p.map(|x| x.conj());
+                [
+                    pc[0] * cov[0] + pc[1] * cov[1] + pc[2] * cov[2],
+                    pc[0] * cov[1] + (pc[1] * cov[2]) * 2.0,
+                    pc[0] * cov[2],
+                ]
+            };
+            let k = if f + 1 == nf {
+                l
+            } else {
+                let sc = s.suffix[f + 1].map(|x| x.conj());
+                [
+                    l[0] * sc[0] + l[1] * sc[1] + l[2] * sc[2],
+                    l[1] * sc[0] + (l[2] * sc[1]) * 2.0,
+                    l[2] * sc[0],
+                ]
+            };
+            for d in &s.dfactor[f] {
+                out.push(k[0].dot(&d[0]) + k[1].dot(&d[1]) + k[2].dot(&d[2]));
+            }
+        }
+    }
+
+    /// The jet at the point and in `g[3 f + c]` its derivative with respect to component `c`
+    /// of the `f`-th kept factor (forward mode: `P_(i-1) dE_i S_(i+1)`; the reference for
+    /// [`Tangent::pullback`]).
+    #[cfg(test)]
+    pub fn jet2(&self, basis: &[[f64; 4]], g: &mut Vec<Jet2>, s: &mut Scratch) -> Jet2 {
+        let jet = self.prepare(basis, s);
+        let nf = self.factors.len();
         g.clear();
         for f in 0..nf {
             for c in 0..3 {
@@ -162,10 +216,14 @@ impl Tangent {
                 } else {
                     jmul(d, &s.suffix[f + 1])
                 };
-                g.push(left(&s.prefix[f], f, &right));
+                g.push(if f == 0 {
+                    right.map(|x| self.q0 * x)
+                } else {
+                    jmul(&s.prefix[f], &right)
+                });
             }
         }
-        s.prefix[nf]
+        jet
     }
 }
 
@@ -215,7 +273,9 @@ impl<'a> TorqueTangent<'a> {
         self.body.torque(self.omega, alpha)
     }
 
-    /// Derivative of the torque along `(d jet, d lambda, d lambda')`.
+    /// Derivative of the torque along `(d jet, d lambda, d lambda')` (forward mode; the
+    /// reference for [`TorqueTangent::covector`]).
+    #[cfg(test)]
     pub fn along(&self, dj: &Jet2, dl: [f64; 2]) -> [f64; 3] {
         let [l, l1] = self.lam;
         let qc = self.jet[0].conj();
@@ -225,6 +285,31 @@ impl<'a> TorqueTangent<'a> {
         let (x1, x2) = (vec_mul(dqc, self.jet[2]), vec_mul(qc, dj[2]));
         let db: [f64; 3] = std::array::from_fn(|k| x1[k] + x2[k]);
         self.combine(da, db, dl, l, l1)
+    }
+
+    /// Torque component `axis`'s derivative with respect to the jet at a fixed speed law, as
+    /// a covector `[g0, g1, g2]`: `dT_axis = sum_o <g_o, d q^(o)>`. With `a = vec(q* q')`,
+    /// `b = vec(q* q'')`: `dT = M_a da + M_b db`, `M_b = 2 lambda^2 I`,
+    /// `M_a = 2 lambda lambda' I + 2 lambda ([omega]x I - [I omega]x)` (the `combine` of
+    /// [`TorqueTangent::along`] written as matrices); for a pure `U = [u, 0]`,
+    /// `<u, vec(p* x)> = <-x U, p>` and `<u, vec(q* y)> = <q U, y>`, so with `U_a, U_b` the
+    /// rows `axis` of `M_a, M_b`: `g0 = -q' U_a - q'' U_b`, `g1 = q U_a`, `g2 = q U_b`.
+    pub fn covector(&self, axis: usize) -> Jet2 {
+        let [l, l1] = self.lam;
+        let inertia = self.body.inertia();
+        // row `axis` of [omega]x I - [I omega]x
+        let (w, iw) = (self.omega, self.i_omega);
+        let (i1, i2) = ((axis + 1) % 3, (axis + 2) % 3);
+        let mut ma: [f64; 3] =
+            std::array::from_fn(|c| w[i1] * inertia[i2][c] - w[i2] * inertia[i1][c]);
+        ma[i1] += iw[i2];
+        ma[i2] -= iw[i1];
+        let ma: [f64; 3] =
+            std::array::from_fn(|c| 2.0 * l * l1 * inertia[axis][c] + 2.0 * l * ma[c]);
+        let mb: [f64; 3] = std::array::from_fn(|c| 2.0 * l * l * inertia[axis][c]);
+        let (ua, ub) = (Quat::pure(ma), Quat::pure(mb));
+        let [q, q1, q2] = self.jet;
+        [-(q1 * ua) - q2 * ub, q * ua, q * ub]
     }
 
     /// Derivative along a change of the speed law only.
@@ -287,6 +372,23 @@ mod tests {
         for &tau in &[0.0, 0.13, 0.5, 0.97, 1.0] {
             let b = cumulative(5, tau);
             let jet = t.jet2(&b, &mut g, &mut s);
+            // reverse mode: a covector pulled back equals it applied to the forward tangents
+            let cov = [
+                Quat::new(0.3, -1.2, 0.5, 0.8),
+                Quat::new(-0.7, 0.1, 2.0, -0.4),
+                Quat::new(0.9, 0.6, -0.3, 1.5),
+            ];
+            let mut back = Vec::new();
+            t.pullback(&s, &cov, &mut back);
+            assert_eq!(back.len(), g.len());
+            for (dir, gd) in g.iter().enumerate() {
+                let fwd: f64 = (0..3).map(|o| cov[o].dot(&gd[o])).sum();
+                assert!(
+                    (back[dir] - fwd).abs() < 1e-13 * (1.0 + fwd.abs()),
+                    "tau {tau} direction {dir}: {} vs {fwd}",
+                    back[dir]
+                );
+            }
             let want = curve.jet_with_basis(&b, 2);
             for k in 0..3 {
                 let w = want.d[k];
@@ -363,6 +465,13 @@ mod tests {
             } else {
                 tt.along_law(dl)
             };
+            if j < 12 {
+                for k in 0..3 {
+                    let cov = tt.covector(k);
+                    let back: f64 = (0..3).map(|o| cov[o].dot(&dj[o])).sum();
+                    assert!((back - d[k]).abs() < 1e-12, "covector {k} var {j}");
+                }
+            }
             for k in 0..3 {
                 let e = want[k].eps.unwrap_generic(Const::<14>, U1)[j];
                 assert!(
