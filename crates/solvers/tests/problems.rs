@@ -302,7 +302,10 @@ proptest! {
         let b = ClarabelQp::default().solve(&qp).unwrap();
         // the interior point stops at ~1e-8 duality gap; the active-set solution is exact
         prop_assert!((a.objective - b.objective).abs() < 1e-6 * (1.0 + b.objective.abs()), "{} vs {}", a.objective, b.objective);
-        prop_assert!(a.objective <= b.objective + 1e-9 * (1.0 + b.objective.abs()));
+        // ... and not above it beyond that: Clarabel's iterate may violate a bound by its
+        // ~1e-8 feasibility tolerance, which puts its objective below the optimum by about as
+        // much (seed 503, n 3, m 11: 8e-9 below, which failed the earlier 1e-9 margin)
+        prop_assert!(a.objective <= b.objective + 1e-7 * (1.0 + b.objective.abs()));
         prop_assert!((&a.x - &b.x).amax() < 1e-3, "{} vs {} (obj {} {})", a.x, b.x, a.objective, b.objective);
         // KKT of the active-set solution
         let r = &qp.g * &a.x + &qp.c - qp.a_eq.transpose() * &a.y_eq - qp.a_in.transpose() * &a.y_in;
