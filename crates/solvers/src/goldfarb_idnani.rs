@@ -57,11 +57,12 @@ impl Work {
                 d[jj - 1] = h;
             }
             let xny = ss / (1.0 + cc);
-            for k in 0..n {
-                let t1 = self.j[(k, jj - 1)];
-                let t2 = self.j[(k, jj)];
-                self.j[(k, jj - 1)] = t1 * cc + t2 * ss;
-                self.j[(k, jj)] = xny * (t1 + self.j[(k, jj - 1)]) - t2;
+            // columns jj - 1 and jj of the column-major J, side by side
+            let (c1, c2) = self.j.as_mut_slice()[(jj - 1) * n..(jj + 1) * n].split_at_mut(n);
+            for (a, b) in c1.iter_mut().zip(c2.iter_mut()) {
+                let (t1, t2) = (*a, *b);
+                *a = t1 * cc + t2 * ss;
+                *b = xny * (t1 + *a) - t2;
             }
         }
         *iq += 1;
@@ -121,11 +122,11 @@ impl Work {
                 self.r[(jj, k)] = t1 * cc + t2 * ss;
                 self.r[(jj + 1, k)] = xny * (t1 + self.r[(jj, k)]) - t2;
             }
-            for k in 0..n {
-                let t1 = self.j[(k, jj)];
-                let t2 = self.j[(k, jj + 1)];
-                self.j[(k, jj)] = t1 * cc + t2 * ss;
-                self.j[(k, jj + 1)] = xny * (self.j[(k, jj)] + t1) - t2;
+            let (c1, c2) = self.j.as_mut_slice()[jj * n..(jj + 2) * n].split_at_mut(n);
+            for (a, b) in c1.iter_mut().zip(c2.iter_mut()) {
+                let (t1, t2) = (*a, *b);
+                *a = t1 * cc + t2 * ss;
+                *b = xny * (*a + t1) - t2;
             }
         }
     }
@@ -140,19 +141,16 @@ impl Work {
         r: &mut [f64],
     ) {
         let n = self.n;
-        for i in 0..n {
-            let mut s = 0.0;
-            for k in 0..n {
-                s += self.j[(k, i)] * np[k];
-            }
-            d[i] = s;
+        for (i, col) in self.j.as_slice().chunks_exact(n).enumerate() {
+            d[i] = col.iter().zip(np).map(|(a, b)| a * b).sum();
         }
-        for i in 0..n {
-            let mut s = 0.0;
-            for k in iq..n {
-                s += self.j[(i, k)] * d[k];
+        // z = sum over the inactive columns of J, column by column (contiguous)
+        z.fill(0.0);
+        for (k, col) in self.j.as_slice().chunks_exact(n).enumerate().skip(iq) {
+            let dk = d[k];
+            for (zi, &c) in z.iter_mut().zip(col) {
+                *zi += c * dk;
             }
-            z[i] = s;
         }
         for i in (0..iq).rev() {
             let mut s = d[i];
@@ -188,15 +186,15 @@ impl QpSolver for GoldfarbIdnani {
         let Some(chol) = qp.g.clone().cholesky() else {
             return Err(SolverError::NotPositiveDefinite);
         };
-        // J = L^{-T}
-        let l = chol.l();
-        let linv = l
-            .clone()
-            .try_inverse()
+        // J = L^{-T}: the upper triangular solve L^T J = I
+        let j = chol
+            .l()
+            .transpose()
+            .solve_upper_triangular(&DMatrix::identity(n, n))
             .ok_or(SolverError::NotPositiveDefinite)?;
         let mut w = Work {
             n,
-            j: linv.transpose(),
+            j,
             r: DMatrix::zeros(n, n),
             r_norm: 1.0,
         };
@@ -212,21 +210,22 @@ impl QpSolver for GoldfarbIdnani {
         let mut z = DVector::zeros(n);
         let mut iq = 0usize;
         let mut iters = 0usize;
-        let row = |k: usize| -> Vec<f64> {
-            if k < me {
-                qp.a_eq.row(k).iter().copied().collect()
-            } else {
-                qp.a_in.row(k - me).iter().copied().collect()
-            }
+        // the constraint rows as contiguous columns (column-major storage)
+        let a_eq_t = qp.a_eq.transpose();
+        let a_in_t = qp.a_in.transpose();
+        let row = |k: usize| -> &[f64] {
+            let (m, k) = if k < me { (&a_eq_t, k) } else { (&a_in_t, k - me) };
+            &m.as_slice()[k * n..(k + 1) * n]
         };
+        let mut slacks = DVector::zeros(mi);
         // equality constraints: a' x - b = 0, added one by one
         for i in 0..me {
             let np = row(i);
-            w.directions(&np, iq, &mut d, &mut z, &mut r);
-            let znp: f64 = z.iter().zip(&np).map(|(a, b)| a * b).sum();
+            w.directions(np, iq, &mut d, &mut z, &mut r);
+            let znp: f64 = z.iter().zip(np).map(|(a, b)| a * b).sum();
             let viol = np.iter().zip(x.iter()).map(|(a, b)| a * b).sum::<f64>() - qp.b_eq[i];
             let t2 = if znp.abs() > EPS { -viol / znp } else { 0.0 };
-            x += &z * t2;
+            x.axpy(t2, &z, 1.0);
             u[iq] = t2;
             for k in 0..iq {
                 u[k] -= t2 * r[k];
@@ -262,7 +261,8 @@ impl QpSolver for GoldfarbIdnani {
             let viol_tol = |i: usize| 1e-13 * (1.0 + qp.b_in[i].abs() + row_norm[i] * xn);
             // every slack in one matrix-vector product (the rows of a column-major matrix
             // are strided: one pass instead of a dot product per row and test)
-            let slacks = &qp.a_in * &x - &qp.b_in;
+            slacks.copy_from(&qp.b_in);
+            slacks.gemv(1.0, &qp.a_in, &x, -1.0);
             if (0..mi).all(|i| slacks[i] >= -viol_tol(i)) {
                 break;
             }
@@ -289,7 +289,7 @@ impl QpSolver for GoldfarbIdnani {
                             "more than {max_iter} iterations"
                         )));
                     }
-                    w.directions(&np, iq, &mut d, &mut z, &mut r);
+                    w.directions(np, iq, &mut d, &mut z, &mut r);
                     // partial step: largest dual step keeping active inequality multipliers >= 0
                     let mut t1 = f64::INFINITY;
                     let mut lq: isize = -1;
@@ -299,7 +299,7 @@ impl QpSolver for GoldfarbIdnani {
                             lq = a[k];
                         }
                     }
-                    let znp: f64 = z.iter().zip(&np).map(|(a, b)| a * b).sum();
+                    let znp: f64 = z.iter().zip(np).map(|(a, b)| a * b).sum();
                     let zz = z.norm_squared();
                     let sp = slack(&x, ip);
                     let t2 = if zz > EPS { -sp / znp } else { f64::INFINITY };
@@ -319,7 +319,7 @@ impl QpSolver for GoldfarbIdnani {
                         a[iq] = (me + ip) as isize;
                         continue;
                     }
-                    x += &z * t;
+                    x.axpy(t, &z, 1.0);
                     f += t * znp * (0.5 * t + u[iq]);
                     for k in 0..iq {
                         u[k] -= t * r[k];
