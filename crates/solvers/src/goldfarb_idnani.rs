@@ -168,6 +168,14 @@ impl QpSolver for GoldfarbIdnani {
     }
 
     fn solve(&mut self, qp: &DenseQp) -> Result<QpSolution, SolverError> {
+        self.solve_hinted(qp, &[])
+    }
+
+    /// The dual method may add any violated constraint (each full step raises the dual
+    /// objective); it takes the most violated of the `likely` rows while one is violated,
+    /// then the most violated of all. Rows likely active enter first, so fewer rows enter
+    /// only to be dropped again when the active set changes little between SQP iterations.
+    fn solve_hinted(&mut self, qp: &DenseQp, likely: &[bool]) -> Result<QpSolution, SolverError> {
         qp.check()?;
         let n = qp.n();
         let me = qp.a_eq.nrows();
@@ -214,7 +222,11 @@ impl QpSolver for GoldfarbIdnani {
         let a_eq_t = qp.a_eq.transpose();
         let a_in_t = qp.a_in.transpose();
         let row = |k: usize| -> &[f64] {
-            let (m, k) = if k < me { (&a_eq_t, k) } else { (&a_in_t, k - me) };
+            let (m, k) = if k < me {
+                (&a_eq_t, k)
+            } else {
+                (&a_in_t, k - me)
+            };
             &m.as_slice()[k * n..(k + 1) * n]
         };
         let mut slacks = DVector::zeros(mi);
@@ -270,12 +282,22 @@ impl QpSolver for GoldfarbIdnani {
             {
                 // step 2: most violated constraint not active and not excluded
                 let mut ip = None;
-                let mut ss = 0.0;
-                for i in 0..mi {
-                    let si = slacks[i];
-                    if !active[i] && !excluded[i] && si < ss && si < -viol_tol(i) {
-                        ss = si;
-                        ip = Some(i);
+                for preferred in [true, false] {
+                    let mut ss = 0.0;
+                    for i in 0..mi {
+                        let si = slacks[i];
+                        if (!preferred || likely.get(i).copied().unwrap_or(false))
+                            && !active[i]
+                            && !excluded[i]
+                            && si < ss
+                            && si < -viol_tol(i)
+                        {
+                            ss = si;
+                            ip = Some(i);
+                        }
+                    }
+                    if ip.is_some() {
+                        break;
                     }
                 }
                 let Some(ip) = ip else { break 'outer };

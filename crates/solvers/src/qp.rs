@@ -73,4 +73,10 @@ pub trait QpSolver {
     fn name(&self) -> &'static str;
     /// Solve `qp`; an infeasible QP is [`SolverError::QpInfeasible`].
     fn solve(&mut self, qp: &DenseQp) -> Result<QpSolution, SolverError>;
+    /// Solve `qp` given inequality rows that are likely active at its solution (e.g. those
+    /// of the previous SQP iteration's QP). The hint only guides the method: the solution
+    /// is that of [`QpSolver::solve`] (the default ignores it).
+    fn solve_hinted(&mut self, qp: &DenseQp, _likely: &[bool]) -> Result<QpSolution, SolverError> {
+        self.solve(qp)
+    }
 }

@@ -435,6 +435,8 @@ impl<Q: QpSolver> Sqp<Q> {
                 bounds_rows.push((i, -1.0));
             }
         }
+        // bound rows active in the last QP
+        let mut bound_active = vec![false; bounds_rows.len()];
         for k in 0..s.max_iter {
             iterations = k + 1;
             // working set: screened rows, plus violated rows and rows with multipliers
@@ -580,7 +582,17 @@ impl<Q: QpSolver> Sqp<Q> {
             };
             let mut elastic = false;
             let qp0 = build(false, None);
-            let first = self.qp.solve(&qp0).and_then(|sol| verified(&qp0, sol));
+            // rows active in the last QP are likely active again (a warm start of the order
+            // in which an active-set method adds them)
+            let likely: Vec<bool> = work
+                .iter()
+                .map(|&r| y_in_full[r] > 0.0)
+                .chain(bound_active.iter().copied())
+                .collect();
+            let first = self
+                .qp
+                .solve_hinted(&qp0, &likely)
+                .and_then(|sol| verified(&qp0, sol));
             let first = match first {
                 Err(SolverError::QpFailed(_)) => ClarabelQp::default().solve(&qp0),
                 r => r,
@@ -620,6 +632,9 @@ impl<Q: QpSolver> Sqp<Q> {
             y_in_full.iter_mut().for_each(|v| *v = 0.0);
             for (i, &r) in work.iter().enumerate() {
                 y_in_full[r] = sol.y_in[i];
+            }
+            for (i, b) in bound_active.iter_mut().enumerate() {
+                *b = sol.y_in[mw + i] > 0.0;
             }
             // KKT residuals at x with the new multipliers
             let mut res =
@@ -739,7 +754,8 @@ impl<Q: QpSolver> Sqp<Q> {
                         .enumerate()
                         .map(|(i, &r)| -(pt.c_in[r] - jd[i]))
                         .collect();
-                    if let Ok(soc) = self.qp.solve(&build(false, Some(&rhs))) {
+                    let active: Vec<bool> = sol.y_in.iter().map(|&y| y > 0.0).collect();
+                    if let Ok(soc) = self.qp.solve_hinted(&build(false, Some(&rhs)), &active) {
                         let xs = clamp(&(&x + soc.x.rows(0, n)));
                         if let Ok(ps) = evaluate(prob, &xs, m_eq, m_in) {
                             evals += 1;

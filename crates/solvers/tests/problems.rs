@@ -300,6 +300,12 @@ proptest! {
         let qp = DenseQp { g, c, a_eq, b_eq, a_in, b_in };
         let a = GoldfarbIdnani::default().solve(&qp).unwrap();
         let b = ClarabelQp::default().solve(&qp).unwrap();
+        // a warm-start hint (here: the true active set with every third row flipped) changes
+        // the order rows enter, not the solution
+        let likely: Vec<bool> = (0..m).map(|i| (a.y_in[i] > 0.0) != (i % 3 == 0)).collect();
+        let h = GoldfarbIdnani::default().solve_hinted(&qp, &likely).unwrap();
+        prop_assert!((&h.x - &a.x).amax() < 1e-9 * (1.0 + a.x.amax()), "hinted {} vs {}", h.x, a.x);
+        prop_assert!((h.objective - a.objective).abs() < 1e-9 * (1.0 + a.objective.abs()));
         // the interior point stops at ~1e-8 duality gap; the active-set solution is exact
         prop_assert!((a.objective - b.objective).abs() < 1e-6 * (1.0 + b.objective.abs()), "{} vs {}", a.objective, b.objective);
         // ... and not above it beyond that: Clarabel's iterate may violate a bound by its
