@@ -12,53 +12,54 @@ pub fn binom(n: usize, k: usize) -> f64 {
     (0..k).fold(1.0, |acc, j| acc * (n - j) as f64 / (j + 1) as f64)
 }
 
-/// All Bernstein polynomials `B_{j,m}(tau)`, `j = 0..=m`, by the de Casteljau recurrence.
-fn bernstein_all<T: Scalar>(m: usize, tau: T) -> Vec<T> {
-    let s = T::one() - tau;
-    let mut b = vec![T::zero(); m + 1];
-    b[0] = T::one();
-    for deg in 1..=m {
-        for j in (0..=deg).rev() {
-            let left = if j > 0 { b[j - 1] * tau } else { T::zero() };
-            let right = if j < deg { b[j] * s } else { T::zero() };
-            b[j] = left + right;
-        }
-    }
-    b
-}
-
 /// `beta_{i,n}` and its first three derivatives for `i = 1..=n` (index 0 of the result is
 /// `i = 1`), using `beta'_{i,n} = n B_{i-1,n-1}`, `beta'' = n(n-1)(B_{i-2,n-2} - B_{i-1,n-2})`,
-/// `beta''' = n(n-1)(n-2)(B_{i-3,n-3} - 2 B_{i-2,n-3} + B_{i-1,n-3})`.
+/// `beta''' = n(n-1)(n-2)(B_{i-3,n-3} - 2 B_{i-2,n-3} + B_{i-1,n-3})`. The Bernstein
+/// polynomials of degrees `n-3..=n` are consecutive stages of one de Casteljau recurrence,
+/// read off as it passes them (one work vector; this runs for every evaluation point).
 pub fn cumulative<T: Scalar>(n: usize, tau: T) -> Vec<[T; 4]> {
-    let get = |b: &Option<Vec<T>>, j: isize| -> T {
-        match b {
-            Some(v) if j >= 0 && (j as usize) < v.len() => v[j as usize],
-            _ => T::zero(),
-        }
-    };
-    let level = |d: usize| {
-        if n >= d {
-            Some(bernstein_all(n - d, tau))
-        } else {
-            None
-        }
-    };
-    let (b0, b1, b2, b3) = (level(0), level(1), level(2), level(3));
+    let s = T::one() - tau;
     let nf = n as f64;
-    let (c1, c2, c3) = (nf, nf * (nf - 1.0), nf * (nf - 1.0) * (nf - 2.0));
+    let scale = [1.0, nf, nf * (nf - 1.0), nf * (nf - 1.0) * (nf - 2.0)];
     let mut out = vec![[T::zero(); 4]; n];
-    // beta_{i,n} = sum_{j >= i} B_{j,n}: suffix sums
-    let mut acc = T::zero();
-    for i in (1..=n).rev() {
-        acc += get(&b0, i as isize);
-        let ii = i as isize;
-        out[i - 1] = [
-            acc,
-            get(&b1, ii - 1) * T::cst(c1),
-            (get(&b2, ii - 2) - get(&b2, ii - 1)) * T::cst(c2),
-            (get(&b3, ii - 3) - get(&b3, ii - 2) * T::cst(2.0) + get(&b3, ii - 1)) * T::cst(c3),
-        ];
+    // b[j] = B_{j,deg}(tau) after the stage of degree `deg`
+    let mut b = vec![T::zero(); n + 1];
+    b[0] = T::one();
+    let get = |b: &[T], j: isize| -> T {
+        if j >= 0 {
+            b.get(j as usize).copied().unwrap_or(T::zero())
+        } else {
+            T::zero()
+        }
+    };
+    for deg in 0..=n {
+        if deg > 0 {
+            for j in (0..=deg).rev() {
+                let left = if j > 0 { b[j - 1] * tau } else { T::zero() };
+                let right = if j < deg { b[j] * s } else { T::zero() };
+                b[j] = left + right;
+            }
+        }
+        let level = n - deg;
+        if level > 3 {
+            continue;
+        }
+        let bd = &b[..=deg];
+        let c = T::cst(scale[level]);
+        let mut acc = T::zero();
+        for i in (1..=n).rev() {
+            let ii = i as isize;
+            out[i - 1][level] = match level {
+                // beta_{i,n} = sum_{j >= i} B_{j,n}: suffix sums
+                0 => {
+                    acc += get(bd, ii);
+                    acc
+                }
+                1 => get(bd, ii - 1) * c,
+                2 => (get(bd, ii - 2) - get(bd, ii - 1)) * c,
+                _ => (get(bd, ii - 3) - get(bd, ii - 2) * T::cst(2.0) + get(bd, ii - 1)) * c,
+            };
+        }
     }
     out
 }
