@@ -1,5 +1,11 @@
 //! QP engines on an IDVD-sized dense QP (17 variables, 600 inequality rows, about 10
 //! active), Goldfarb-Idnani against Clarabel in the same run. `cargo bench --bench qp`
+// the allocator `idvd` runs with (the `mimalloc` feature; `--no-default-features` for the
+// system allocator)
+#[cfg(feature = "mimalloc")]
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 use criterion::{criterion_group, criterion_main, Criterion};
 use idvd::solvers::{ClarabelQp, DenseQp, GoldfarbIdnani, QpSolver};
 use nalgebra::{DMatrix, DVector};

@@ -6,6 +6,12 @@
 //! with whole (not condensed) QPs, as before the condensing (`SparseSqpSettings::condense`).
 //!
 //! `cargo bench --bench reference`
+// the allocator `idvd` runs with (the `mimalloc` feature; `--no-default-features` for the
+// system allocator)
+#[cfg(feature = "mimalloc")]
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use idvd::attitude::time_optimal::{self, Guess, ReferenceSettings};
 use idvd::reproduce::{COARSE_NODES, PAPER};

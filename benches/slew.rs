@@ -8,6 +8,12 @@
 //! planner's f64 tangents against the dual-number reference in the same run.
 //!
 //! `cargo bench --bench slew`
+// the allocator `idvd` runs with (the `mimalloc` feature; `--no-default-features` for the
+// system allocator)
+#[cfg(feature = "mimalloc")]
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use idvd::attitude::slew::{solve, starts, Feasibility, Layout, QpBackend, SlewNlp, SlewSettings};
 use idvd::core::trajectory::linspace;

@@ -5,6 +5,12 @@ use idvd::spec::Spec;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+/// The planner's inner loop allocates many small vectors (boundary-matching series, QP
+/// data); mimalloc serves them faster than the system allocator (README, Performance).
+#[cfg(feature = "mimalloc")]
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 #[derive(Parser)]
 #[command(
     name = "idvd",
