@@ -66,15 +66,33 @@ pub fn cumulative<T: Scalar>(n: usize, tau: T) -> Vec<[T; 4]> {
 
 /// Power-basis coefficients of `beta_{i,n}(tau) = sum_k c[k] tau^k`, `k = 0..=n`.
 pub fn cumulative_power_coefficients(n: usize, i: usize) -> Vec<f64> {
-    let mut c = vec![0.0; n + 1];
-    for l in i..=n {
-        // C(n,l) tau^l (1-tau)^(n-l) = C(n,l) sum_m C(n-l,m) (-1)^m tau^(l+m)
-        for m in 0..=(n - l) {
-            let sign = if m % 2 == 0 { 1.0 } else { -1.0 };
-            c[l + m] += binom(n, l) * binom(n - l, m) * sign;
+    low_power_coefficients(n, i, n + 1)
+}
+
+/// The first `len` power-basis coefficients of `beta_{i,n}`:
+/// `C(n,l) tau^l (1-tau)^(n-l) = C(n,l) sum_m C(n-l,m) (-1)^m tau^(l+m)` summed over `l >= i`,
+/// with the binomials from one Pascal triangle (the boundary matching needs them at every
+/// evaluation of the NLP).
+pub fn low_power_coefficients(n: usize, i: usize, len: usize) -> Vec<f64> {
+    // Pascal's triangle, row r at r (r + 1) / 2
+    let at = |r: usize, j: usize| r * (r + 1) / 2 + j;
+    let mut pascal = vec![1.0; at(n + 1, 0)];
+    for r in 2..=n {
+        for j in 1..r {
+            pascal[at(r, j)] = pascal[at(r - 1, j - 1)] + pascal[at(r - 1, j)];
         }
     }
-    c
+    (0..len)
+        .map(|k| {
+            (i..=k.min(n))
+                .map(|l| {
+                    let m = k - l;
+                    let sign = if m % 2 == 0 { 1.0 } else { -1.0 };
+                    pascal[at(n, l)] * pascal[at(n - l, m)] * sign
+                })
+                .sum()
+        })
+        .collect()
 }
 
 #[cfg(test)]

@@ -21,7 +21,7 @@
 //!   printed `Om~_1`, errata item 5.)
 //! * **Middle.** `omega_{k+1} = log(q~_k^{-1} q~_{k+1})` closes the rotation (Eq. 31), so
 //!   `q(1) = qf` exactly.
-use crate::bernstein::{binom, cumulative_power_coefficients};
+use crate::bernstein::{binom, low_power_coefficients};
 use crate::exp_log::{exp, log};
 use crate::{AttitudeError, Quat, QuatBezier};
 use flatness_core::{series, FlatValue, Scalar};
@@ -163,13 +163,7 @@ pub fn match_boundary<T: Scalar>(
         )));
     }
     let len = k + 1;
-    let betas: Vec<Vec<f64>> = (1..=k)
-        .map(|m| {
-            let mut c = cumulative_power_coefficients(n, m);
-            c.truncate(len);
-            c
-        })
-        .collect();
+    let betas: Vec<Vec<f64>> = (1..=k).map(|m| low_power_coefficients(n, m, len)).collect();
 
     // start: q0^{-1} q(tau)
     let w0: Vec<Quat<T>> = (0..k)
