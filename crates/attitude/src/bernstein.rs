@@ -64,6 +64,67 @@ pub fn cumulative<T: Scalar>(n: usize, tau: T) -> Vec<[T; 4]> {
     out
 }
 
+/// Largest order [`cumulative_into`] evaluates without allocating.
+pub const STACK_ORDER: usize = 16;
+
+/// [`cumulative`] for `f64` into `out` (`out.len() == n`), without allocating for
+/// `n <= STACK_ORDER`: the same de Casteljau stages, read off with direct indexing (the
+/// continuous mode's maximum searches evaluate the basis at thousands of arguments).
+pub fn cumulative_into(n: usize, tau: f64, out: &mut [[f64; 4]]) {
+    assert_eq!(out.len(), n, "basis of order {n}");
+    if n > STACK_ORDER {
+        out.copy_from_slice(&cumulative(n, tau));
+        return;
+    }
+    let s = 1.0 - tau;
+    let nf = n as f64;
+    out.iter_mut().for_each(|o| *o = [0.0; 4]);
+    let mut b = [0.0f64; STACK_ORDER + 1];
+    b[0] = 1.0;
+    for deg in 0..=n {
+        // b[0..=deg] = B_{j,deg}(tau)
+        if deg > 0 {
+            b[deg] = b[deg - 1] * tau;
+            for j in (1..deg).rev() {
+                b[j] = b[j - 1] * tau + b[j] * s;
+            }
+            b[0] *= s;
+        }
+        match n - deg {
+            3 => {
+                let c = nf * (nf - 1.0) * (nf - 2.0);
+                for i in 1..=n {
+                    let at = |j: usize| if j <= deg { b[j] } else { 0.0 };
+                    let m3 = if i >= 3 { b[i - 3] } else { 0.0 };
+                    let m2 = if i >= 2 { at(i - 2) } else { 0.0 };
+                    out[i - 1][3] = (m3 - 2.0 * m2 + at(i - 1)) * c;
+                }
+            }
+            2 => {
+                let c = nf * (nf - 1.0);
+                for i in 1..=n {
+                    let m2 = if i >= 2 { b[i - 2] } else { 0.0 };
+                    let m1 = if i - 1 <= deg { b[i - 1] } else { 0.0 };
+                    out[i - 1][2] = (m2 - m1) * c;
+                }
+            }
+            1 => {
+                for i in 1..=n {
+                    out[i - 1][1] = b[i - 1] * nf;
+                }
+            }
+            0 => {
+                let mut acc = 0.0;
+                for i in (1..=n).rev() {
+                    acc += b[i];
+                    out[i - 1][0] = acc;
+                }
+            }
+            _ => {}
+        }
+    }
+}
+
 /// Power-basis coefficients of `beta_{i,n}(tau) = sum_k c[k] tau^k`, `k = 0..=n`.
 pub fn cumulative_power_coefficients(n: usize, i: usize) -> Vec<f64> {
     low_power_coefficients(n, i, n + 1)
@@ -129,6 +190,27 @@ mod tests {
         let b = cumulative(5, 1.0);
         assert_eq!(b[4][2], 20.0);
         assert_eq!(b[3][2], -20.0);
+    }
+
+    #[test]
+    fn cumulative_into_equals_cumulative() {
+        for n in 1..=STACK_ORDER + 2 {
+            for &t in &[0.0, 0.05, 0.3, 0.5, 0.77, 1.0] {
+                let want = cumulative(n, t);
+                let mut got = vec![[f64::NAN; 4]; n];
+                cumulative_into(n, t, &mut got);
+                for (g, w) in got.iter().zip(&want) {
+                    for l in 0..4 {
+                        assert!(
+                            (g[l] - w[l]).abs() <= 1e-12 * (1.0 + w[l].abs()),
+                            "n {n} tau {t} level {l}: {} vs {}",
+                            g[l],
+                            w[l]
+                        );
+                    }
+                }
+            }
+        }
     }
 
     #[test]

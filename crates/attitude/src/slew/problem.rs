@@ -4,7 +4,7 @@ use super::extremum;
 use super::fast::Prepared;
 use super::tangent::{Scratch, Tangent, TorqueTangent};
 use super::{Maneuver, Pin};
-use crate::bernstein::cumulative;
+use crate::bernstein::{cumulative, cumulative_into, STACK_ORDER};
 use crate::boundary::{match_boundary, BoundaryCondition};
 use crate::rigid_body::body_rates;
 use crate::{AttitudeError, QuatBezier};
@@ -233,15 +233,26 @@ impl<'a> Profile<'a> {
         torque_of_jet(self.man, self.prep.jet2(basis), self.q.eval(tau))
     }
 
+    /// `f` of the cumulative basis at `tau` (on the stack up to [`STACK_ORDER`]).
+    fn with_basis<R>(&self, tau: f64, f: impl FnOnce(&[[f64; 4]]) -> R) -> R {
+        if self.order <= STACK_ORDER {
+            let mut buf = [[0.0; 4]; STACK_ORDER];
+            cumulative_into(self.order, tau, &mut buf[..self.order]);
+            f(&buf[..self.order])
+        } else {
+            f(&cumulative(self.order, tau))
+        }
+    }
+
     /// Torque at `tau`.
     pub fn torque(&self, tau: f64) -> [f64; 3] {
-        self.torque_with_basis(tau, &cumulative(self.order, tau))
+        self.with_basis(tau, |b| self.torque_with_basis(tau, b))
     }
 
     /// Relative slacks of the six torque-row series at `tau` (`2 * axis + side`, see
     /// [`slack_rows`]); negative outside the bounds.
     pub fn slacks(&self, tau: f64) -> [f64; 6] {
-        self.slacks_with_basis(tau, &cumulative(self.order, tau))
+        self.with_basis(tau, |b| self.slacks_with_basis(tau, b))
     }
 
     /// [`Profile::slacks`] with the cumulative basis of `tau`.
