@@ -26,9 +26,10 @@
 //! side) on a dense grid, refined by Brent's method, and gives each near-active one a
 //! moving-maximum row ([`Bracket`]): the smallest slack of that series within one grid
 //! spacing, re-located at every evaluation, with the partial gradient at the maximiser
-//! (envelope theorem). The maxima of the coarse winner seed these rows before the fine solve;
-//! exchange rounds re-check the dense grid and add rows (or fixed points) until it is within
-//! the bound to 1e-7. A fixed added point only bounds the torque where the maximum was, and
+//! (envelope theorem). Exchange rounds check the dense grid at the winner of the fine solve,
+//! add rows (or fixed points) and re-solve from it, until it is within the bound to 1e-7
+//! (when the evaluation points are the coarse grid, the coarse winner's maxima seed the rows
+//! of the fine solve). A fixed added point only bounds the torque where the maximum was, and
 //! the maximum moves with the solution (the exchange then converges linearly, about 4x per
 //! round); a moving row follows it, so one round usually suffices.
 mod extremum;
@@ -613,10 +614,15 @@ pub fn solve(m: &Maneuver, s: &SlewSettings) -> Result<SlewSolution, AttitudeErr
         taus: dense,
         spacing: 1.0 / (s.points - 1) as f64,
     };
-    // continuous mode: the near-active maxima of the coarse winner seed the moving rows of
-    // the fine solve (they move by much less than a grid spacing between the grids)
+    // Continuous mode: when the evaluation points are the coarse grid, the coarse winner's
+    // near-active maxima seed the moving rows of the fine solve. On a finer grid they are
+    // not seeded: the fine solves are on the evaluation points alone and the rows come
+    // from the fine winner's maxima in the exchange rounds below (seeds from the coarse
+    // grid found only some of them, e.g. 10 of 16 on Table 2 order 7, every branch's fine
+    // solve then paid for the Brent searches and the round still re-solved for the rest;
+    // over Tables 2-6 at 50 and 100 points: same t_f on every row, about 25 % less time).
     let mut brackets: Vec<Bracket> = Vec::new();
-    if s.feasibility == Feasibility::Continuous {
+    if s.feasibility == Feasibility::Continuous && coarse.len() == taus.len() {
         if let Some((_, run)) = polished.first() {
             let mut none = taus.clone();
             exchange(m, &layout, &run.x, &grid, &mut none, &mut brackets)?;
