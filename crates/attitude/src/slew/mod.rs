@@ -45,7 +45,7 @@ pub use problem::{
     MAX_FREE,
 };
 
-use crate::bernstein::cumulative;
+use crate::bernstein::{cumulative, cumulative_into};
 use crate::{AttitudeError, Quat, QuatBezier, RigidBody, TorqueBounds};
 use flatness_core::trajectory::{linspace, sample};
 use flatness_core::{SpeedLaw, SpeedLawKind, Trajectory};
@@ -288,19 +288,20 @@ fn violation(m: &Maneuver, t: [f64; 3]) -> f64 {
 }
 
 /// Per-axis max `|T|`, the largest relative violation of the bounds (0 when within) and the
-/// violation at every point of `taus` (with their cumulative bases when given).
+/// violation at every point of `taus` (with their cumulative bases when given: `order`
+/// entries per point in one slice).
 fn torque_stats(
     m: &Maneuver,
     profile: &Profile,
     taus: &[f64],
-    bases: Option<&[Vec<[f64; 4]>]>,
+    bases: Option<(&[[f64; 4]], usize)>,
 ) -> ([f64; 3], f64, Vec<f64>) {
     let mut mx = [0.0f64; 3];
     let mut worst = 0.0f64;
     let mut viol = Vec::with_capacity(taus.len());
     for (j, &tau) in taus.iter().enumerate() {
         let t = match bases {
-            Some(b) => profile.torque_with_basis(tau, &b[j]),
+            Some((b, n)) => profile.torque_with_basis(tau, &b[j * n..(j + 1) * n]),
             None => profile.torque(tau),
         };
         for i in 0..3 {
@@ -609,11 +610,7 @@ pub fn solve(m: &Maneuver, s: &SlewSettings) -> Result<SlewSolution, AttitudeErr
         k == 1 || (run.violation <= 1e-6 && run.f <= lead * (1.0 + REFINE_MARGIN))
     });
     let dense = linspace(s.dense_factor.max(1) * (s.points - 1) + 1);
-    let grid = DenseGrid {
-        basis: dense.iter().map(|&t| cumulative(s.order, t)).collect(),
-        taus: dense,
-        spacing: 1.0 / (s.points - 1) as f64,
-    };
+    let grid = DenseGrid::new(s.order, dense, 1.0 / (s.points - 1) as f64);
     // Continuous mode: when the evaluation points are the coarse grid, the coarse winner's
     // near-active maxima seed the moving rows of the fine solve. On a finer grid they are
     // not seeded: the fine solves are on the evaluation points alone and the rows come
@@ -686,7 +683,8 @@ pub fn solve(m: &Maneuver, s: &SlewSettings) -> Result<SlewSolution, AttitudeErr
     }
     taus.sort_by(|a, b| a.total_cmp(b));
     let (nodes, _, _) = torque_stats(m, &profile, &taus, None);
-    let (mut dense_max, _, viol) = torque_stats(m, &profile, &grid.taus, Some(&grid.basis));
+    let (mut dense_max, _, viol) =
+        torque_stats(m, &profile, &grid.taus, Some((&grid.basis, grid.order)));
     // the largest violation of the continuous torque: dense grid refined at its local maxima
     let mut worst = viol.iter().copied().fold(0.0, f64::max);
     for (t, v) in continuous_maxima(&viol, &grid.taus, |tau| violation(m, profile.torque(tau))) {
@@ -721,8 +719,30 @@ pub fn solve(m: &Maneuver, s: &SlewSettings) -> Result<SlewSolution, AttitudeErr
 /// The dense grid of the continuous check and the spacing of the evaluation points.
 struct DenseGrid {
     taus: Vec<f64>,
-    basis: Vec<Vec<[f64; 4]>>,
+    /// The cumulative bases of all `taus`, `order` entries each, in one vector.
+    basis: Vec<[f64; 4]>,
+    order: usize,
     spacing: f64,
+}
+
+impl DenseGrid {
+    fn new(order: usize, taus: Vec<f64>, spacing: f64) -> Self {
+        let mut basis = vec![[0.0; 4]; order * taus.len()];
+        for (b, &t) in basis.chunks_exact_mut(order).zip(&taus) {
+            cumulative_into(order, t, b);
+        }
+        Self {
+            taus,
+            basis,
+            order,
+            spacing,
+        }
+    }
+
+    /// The bases of the grid points, in order.
+    fn bases(&self) -> std::slice::ChunksExact<'_, [f64; 4]> {
+        self.basis.chunks_exact(self.order)
+    }
 }
 
 /// One exchange step of the continuous mode at `x`: every near-active continuous maximum of
@@ -742,7 +762,7 @@ fn exchange(
     let slacks: Vec<[f64; 6]> = grid
         .taus
         .iter()
-        .zip(&grid.basis)
+        .zip(grid.bases())
         .map(|(&tau, b)| profile.slacks_with_basis(tau, b))
         .collect();
     let mut maxima = Vec::new();
