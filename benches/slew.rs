@@ -4,8 +4,9 @@
 //! active-set QP is measured against in the same run, the exact-Hessian rows the baseline of
 //! the BFGS default, the one-thread rows the baseline of the starts run on every core.
 //!
-//! The `jacobian` group times one NLP Jacobian (all torque rows) at a start point: the
-//! planner's f64 tangents against the dual-number reference in the same run.
+//! The `jacobian` group times one NLP Jacobian at a start point, of all torque rows and of
+//! the screened working set: the planner's f64 reverse-mode tangents against the dual-number
+//! reference in the same run.
 //!
 //! `cargo bench --bench slew`
 // the allocator `idvd` runs with (the `mimalloc` feature; `--no-default-features` for the
@@ -39,6 +40,22 @@ fn jacobian(c: &mut Criterion) {
             });
             g.bench_function(BenchmarkId::new(format!("order{order}_duals"), n), |b| {
                 b.iter(|| nlp.jacobian_with_duals(&x, &rows, &mut j).unwrap())
+            });
+            // the screened working set at the start point (the rows an SQP iteration needs)
+            let mut c = vec![0.0; d.m_in];
+            nlp.eval(&x, &mut [], &mut c).unwrap();
+            let work: Vec<usize> = nlp
+                .working_set(&x, &c)
+                .into_iter()
+                .filter(|&r| r < 6 * n)
+                .collect();
+            let mut jw = DMatrix::zeros(work.len(), d.n);
+            let id = |kind: &str| BenchmarkId::new(format!("order{order}_{kind}_working_set"), n);
+            g.bench_function(id("tangent"), |b| {
+                b.iter(|| nlp.jacobian(&x, &work, &mut je, &mut jw).unwrap())
+            });
+            g.bench_function(id("duals"), |b| {
+                b.iter(|| nlp.jacobian_with_duals(&x, &work, &mut jw).unwrap())
             });
         }
     }
