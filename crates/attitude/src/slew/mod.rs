@@ -34,11 +34,13 @@
 //! round); a moving row follows it, so one round usually suffices.
 mod extremum;
 mod fast;
+mod parallel;
 mod problem;
 mod starts;
 mod tangent;
 pub use starts::starts;
 
+use parallel::par_map;
 use problem::Profile;
 pub use problem::{
     curve_from_parts, curve_of, torque_with_basis, Bracket, Layout, SlewNlp, LAMBDA_MARGIN,
@@ -314,35 +316,6 @@ fn torque_stats(
     (mx, worst.max(0.0), viol)
 }
 
-/// `f` over `items` on up to `threads` scoped threads, results in the order of `items`.
-fn par_map<I: Sync, R: Send>(threads: usize, items: &[I], f: impl Fn(&I) -> R + Sync) -> Vec<R> {
-    let threads = threads.clamp(1, items.len().max(1));
-    if threads == 1 {
-        return items.iter().map(f).collect();
-    }
-    let f = &f;
-    let mut out: Vec<Option<R>> = (0..items.len()).map(|_| None).collect();
-    std::thread::scope(|scope| {
-        let handles: Vec<_> = (0..threads)
-            .map(|t| {
-                scope.spawn(move || {
-                    (t..items.len())
-                        .step_by(threads)
-                        .map(|i| (i, f(&items[i])))
-                        .collect::<Vec<_>>()
-                })
-            })
-            .collect();
-        for h in handles {
-            // a panicking start is a bug: re-raise it on the caller's thread
-            for (i, r) in h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)) {
-                out[i] = Some(r);
-            }
-        }
-    });
-    out.into_iter().flatten().collect()
-}
-
 #[derive(Clone)]
 struct Run {
     violation: f64,
@@ -490,6 +463,12 @@ fn better(a: &Run, b: &Run) -> bool {
 
 /// Plan a time-optimal IDVD slew.
 pub fn solve(m: &Maneuver, s: &SlewSettings) -> Result<SlewSolution, AttitudeError> {
+    // on a worker of the planner's pool: its parallel stages start without a hand-off
+    parallel::within(s.threads, || plan(m, s))
+}
+
+/// [`solve`] on the current thread (its parallel maps use the pool of `s.threads`).
+fn plan(m: &Maneuver, s: &SlewSettings) -> Result<SlewSolution, AttitudeError> {
     if s.points < 2 {
         return Err(AttitudeError::Unmatchable(
             "need at least 2 evaluation points".into(),
@@ -566,10 +545,7 @@ pub fn solve(m: &Maneuver, s: &SlewSettings) -> Result<SlewSolution, AttitudeErr
     } else {
         taus.clone()
     };
-    let threads = match s.threads {
-        0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
-        t => t,
-    };
+    let threads = s.threads;
     let explored = par_map(threads, &start_points, |x0| {
         run_sqp(m, &layout, &coarse, x0, &explore, s.qp)
     });
