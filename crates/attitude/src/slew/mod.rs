@@ -443,6 +443,24 @@ const JERK_RISE: f64 = 0.1;
 /// Scale of the speed-law parameters relative to the paper's guess.
 const LAW_SCALE: f64 = 1.0;
 
+/// Converged runs closer than this in every scaled variable are the same KKT point. (Runs
+/// at the same `t_f` but elsewhere, e.g. mirror images of a symmetric maneuver, are all
+/// kept: their fine solves can differ, Table 5 order 7 at 50 points with Eq. 36.)
+const SAME_POINT: f64 = 1e-7;
+
+/// Whether two converged runs ended at the same point (within [`SAME_POINT`] in the
+/// variables scaled by `scale`).
+fn same_point(a: &Run, b: &Run, scale: &[f64]) -> bool {
+    a.status.is_converged()
+        && b.status.is_converged()
+        && a.x.len() == b.x.len()
+        && a.x
+            .iter()
+            .zip(&b.x)
+            .zip(scale)
+            .all(|((u, v), s)| (u - v).abs() <= SAME_POINT * s)
+}
+
 /// Ranking of explored starts: feasible ones by `t_f`, then infeasible ones by violation.
 fn rank(r: &Run) -> f64 {
     if r.violation <= 1e-6 {
@@ -585,6 +603,17 @@ fn plan(m: &Maneuver, s: &SlewSettings) -> Result<SlewSolution, AttitudeError> {
         k += 1;
         k == 1 || (run.violation <= 1e-6 && run.f <= lead * (1.0 + REFINE_MARGIN))
     });
+    // one fine solve per coarse KKT point: starts that converged to the same point (traced
+    // over Tables 2-6, Eq. 20, both orders: 10 of 32 polished runs, 1e-12..1e-9 apart in scaled
+    // variables) would repeat the same fine solve
+    let scale = variable_scale(m, &layout);
+    let mut distinct: Vec<(usize, Run)> = Vec::with_capacity(polished.len());
+    for c in polished {
+        if !distinct.iter().any(|d| same_point(&c.1, &d.1, &scale)) {
+            distinct.push(c);
+        }
+    }
+    let polished = distinct;
     let dense = linspace(s.dense_factor.max(1) * (s.points - 1) + 1);
     let grid = DenseGrid::new(s.order, dense, 1.0 / (s.points - 1) as f64);
     // Continuous mode: when the evaluation points are the coarse grid, the coarse winner's
@@ -823,4 +852,46 @@ fn check_pinned_torques(m: &Maneuver, s: &SlewSettings) -> Result<(), AttitudeEr
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{same_point, Run, SAME_POINT};
+    use solvers::SqpStatus;
+
+    fn run(x: Vec<f64>, status: SqpStatus) -> Run {
+        Run {
+            violation: 0.0,
+            last: x.clone(),
+            hessian: vec![],
+            status,
+            x,
+            f: 1.0,
+            iterations: 1,
+        }
+    }
+
+    #[test]
+    fn only_converged_runs_at_one_scaled_point_are_the_same() {
+        let scale = [10.0, 0.01];
+        let a = run(vec![1.0, 0.5], SqpStatus::Converged);
+        let near = run(
+            vec![1.0 + 0.5 * SAME_POINT * 10.0, 0.5],
+            SqpStatus::Converged,
+        );
+        // the same absolute distance is far in the second (small-scale) variable
+        let far = run(
+            vec![1.0, 0.5 + 0.5 * SAME_POINT * 10.0],
+            SqpStatus::Converged,
+        );
+        let stopped = run(vec![1.0, 0.5], SqpStatus::MaxIterations);
+        assert!(same_point(&a, &near, &scale));
+        assert!(!same_point(&a, &far, &scale));
+        assert!(!same_point(&a, &stopped, &scale));
+        assert!(!same_point(
+            &a,
+            &run(vec![1.0], SqpStatus::Converged),
+            &scale
+        ));
+    }
 }
