@@ -224,14 +224,18 @@ struct Point {
 }
 
 fn violation(p: &Point) -> (f64, f64) {
-    let l1 = p.c_eq.iter().map(|v| v.abs()).sum::<f64>()
-        + p.c_in.iter().map(|v| (-v).max(0.0)).sum::<f64>();
-    let inf = p
+    // (l1, max) in one pass
+    let mut l1 = 0.0;
+    let mut inf = 0.0f64;
+    for v in p
         .c_eq
         .iter()
         .map(|v| v.abs())
         .chain(p.c_in.iter().map(|v| (-v).max(0.0)))
-        .fold(0.0, f64::max);
+    {
+        l1 += v;
+        inf = inf.max(v);
+    }
     (l1, inf)
 }
 
