@@ -14,11 +14,13 @@
 //! plus the paper's guess when the boundary rates are not zero. Every start gets
 //! [`SlewSettings::explore_iterations`] SQP iterations on a 25-point grid; the
 //! [`SlewSettings::polish`] most promising continue on that grid to a loose tolerance; the best
-//! of them (and every branch within 0.2 % of it) is then solved on the evaluation points from
-//! its coarse solution and quasi-Newton Hessian, and the best converged one is returned with
-//! the number of starts and the winner. Independent starts run on [`SlewSettings::threads`]
-//! threads; the result does not depend on the thread count. The SQP works on scaled variables
-//! (accelerations by `T/I`, jerks by a rise time, the speed law by `1/(2 phi)`).
+//! of them (and every branch within 0.2 % of it, one per coarse KKT point) is then solved on
+//! the evaluation points from its coarse solution and quasi-Newton Hessian, and the best
+//! converged one is returned with the number of starts and the winner. Independent starts run
+//! on [`SlewSettings::threads`] threads (a worker done polishing starts the fine solves of the
+//! runs polished so far); the result does not depend on the thread count. The SQP works on
+//! scaled variables (accelerations by `T/I`, jerks by a rise time, the speed law by
+//! `1/(2 phi)`).
 //!
 //! **Feasibility.** [`Feasibility::Points`] is the paper's setting: the bound holds at the
 //! evaluation points only, and the continuous torque overshoots between them.
@@ -40,7 +42,7 @@ mod starts;
 mod tangent;
 pub use starts::starts;
 
-use parallel::par_map;
+use parallel::{par_map, pipelined};
 use problem::Profile;
 pub use problem::{
     curve_from_parts, curve_of, torque_with_basis, Bracket, Layout, SlewNlp, LAMBDA_MARGIN,
@@ -461,6 +463,29 @@ fn same_point(a: &Run, b: &Run, scale: &[f64]) -> bool {
             .all(|((u, v), s)| (u - v).abs() <= SAME_POINT * s)
 }
 
+/// The polished runs (positions in `done`, which is in start order) that get a fine solve,
+/// best first: the runs ranked by [`rank`] (feasible ones by `t_f`, converged or not: a
+/// loose polish may stop short on the best branch), the winner and every feasible one within
+/// [`REFINE_MARGIN`] of it, without repeats of a converged point ([`same_point`]: traced
+/// over Tables 2-6, Eq. 20, both orders, 10 of 32 such runs, 1e-12..1e-9 apart in scaled
+/// variables, would repeat the same fine solve).
+fn refine_set(done: &[(usize, &(usize, Run))], scale: &[f64]) -> Vec<usize> {
+    let mut order: Vec<(usize, &Run)> = done.iter().map(|(j, c)| (*j, &c.1)).collect();
+    // (stable: ties stay in start order)
+    order.sort_by(|a, b| rank(a.1).total_cmp(&rank(b.1)));
+    let Some(lead) = order.first().map(|c| c.1.f) else {
+        return vec![];
+    };
+    let mut keep: Vec<(usize, &Run)> = Vec::with_capacity(order.len());
+    for (k, (j, run)) in order.into_iter().enumerate() {
+        let close = run.violation <= 1e-6 && run.f <= lead * (1.0 + REFINE_MARGIN);
+        if (k == 0 || close) && !keep.iter().any(|d| same_point(run, d.1, scale)) {
+            keep.push((j, run));
+        }
+    }
+    keep.into_iter().map(|c| c.0).collect()
+}
+
 /// Ranking of explored starts: feasible ones by `t_f`, then infeasible ones by violation.
 fn rank(r: &Run) -> f64 {
     if r.violation <= 1e-6 {
@@ -574,7 +599,7 @@ fn plan(m: &Maneuver, s: &SlewSettings) -> Result<SlewSolution, AttitudeError> {
     cands.sort_by(|a, b| rank(&a.1).total_cmp(&rank(&b.1)));
     // polish the most promising to convergence on the coarse grid (warm quasi-Newton model)
     cands.truncate(s.polish.max(1));
-    let mut polished: Vec<(usize, Run)> = par_map(threads, &cands, |(i, run)| {
+    let polish = |(i, run): &(usize, Run)| -> (usize, Run) {
         if run.status.is_converged() {
             return (*i, run.clone());
         }
@@ -589,31 +614,24 @@ fn plan(m: &Maneuver, s: &SlewSettings) -> Result<SlewSolution, AttitudeError> {
         );
         r.iterations += run.iterations;
         (*i, r)
-    });
-    // (the explored iterations are counted again inside the polished runs)
-    iterations = iterations + polished.iter().map(|c| c.1.iterations).sum::<usize>()
-        - cands.iter().map(|c| c.1.iterations).sum::<usize>();
-    // feasible runs by t_f, converged or not (a loose polish may stop short on the best branch)
-    polished.sort_by(|a, b| rank(&a.1).total_cmp(&rank(&b.1)));
+    };
     // then on the evaluation points: the coarse winner and every branch within
-    // `REFINE_MARGIN` of it (the ranking of close branches can change with the grid)
-    let lead = polished.first().map(|c| c.1.f).unwrap_or(f64::NAN);
-    let mut k = 0;
-    polished.retain(|(_, run)| {
-        k += 1;
-        k == 1 || (run.violation <= 1e-6 && run.f <= lead * (1.0 + REFINE_MARGIN))
-    });
-    // one fine solve per coarse KKT point: starts that converged to the same point (traced
-    // over Tables 2-6, Eq. 20, both orders: 10 of 32 polished runs, 1e-12..1e-9 apart in scaled
-    // variables) would repeat the same fine solve
+    // `REFINE_MARGIN` of it (the ranking of close branches can change with the grid), one
+    // per coarse KKT point
     let scale = variable_scale(m, &layout);
-    let mut distinct: Vec<(usize, Run)> = Vec::with_capacity(polished.len());
-    for c in polished {
-        if !distinct.iter().any(|d| same_point(&c.1, &d.1, &scale)) {
-            distinct.push(c);
-        }
-    }
-    let polished = distinct;
+    let select = |done: &[(usize, &(usize, Run))]| refine_set(done, &scale);
+    let refine = |brackets: &[Bracket], (i, run): &(usize, Run)| -> (usize, Run) {
+        let r = run_sqp_from(
+            m,
+            &layout,
+            (&taus, brackets),
+            &run.x,
+            Some(&run.hessian),
+            &polish_sqp,
+            s.qp,
+        );
+        (*i, r)
+    };
     let dense = linspace(s.dense_factor.max(1) * (s.points - 1) + 1);
     let grid = DenseGrid::new(s.order, dense, 1.0 / (s.points - 1) as f64);
     // Continuous mode: when the evaluation points are the coarse grid, the coarse winner's
@@ -624,28 +642,34 @@ fn plan(m: &Maneuver, s: &SlewSettings) -> Result<SlewSolution, AttitudeError> {
     // solve then paid for the Brent searches and the round still re-solved for the rest;
     // over Tables 2-6 at 50 and 100 points: same t_f on every row, about 25 % less time).
     let mut brackets: Vec<Bracket> = Vec::new();
-    if s.feasibility == Feasibility::Continuous && coarse.len() == taus.len() {
-        if let Some((_, run)) = polished.first() {
+    let (polished, fine) = if s.feasibility == Feasibility::Continuous && coarse.len() == taus.len()
+    {
+        let polished = par_map(threads, &cands, polish);
+        let done: Vec<_> = polished.iter().enumerate().collect();
+        let keep = select(&done);
+        if let Some(&j) = keep.first() {
             let mut none = taus.clone();
-            exchange(m, &layout, &run.x, &grid, &mut none, &mut brackets)?;
+            exchange(
+                m,
+                &layout,
+                &polished[j].1.x,
+                &grid,
+                &mut none,
+                &mut brackets,
+            )?;
         }
-    }
-    // (on the coarse grid itself this continues the loose polish to the full tolerance)
-    let fine: Vec<(usize, Run)> = par_map(threads, &polished, |(i, run)| {
-        let r = run_sqp_from(
-            m,
-            &layout,
-            (&taus, &brackets),
-            &run.x,
-            Some(&run.hessian),
-            &polish_sqp,
-            s.qp,
-        );
-        (*i, r)
-    })
-    .into_iter()
-    .inspect(|(_, r)| iterations += r.iterations)
-    .collect();
+        let kept: Vec<(usize, Run)> = keep.iter().map(|&j| polished[j].clone()).collect();
+        let fine = par_map(threads, &kept, |c| refine(&brackets, c));
+        (polished, fine)
+    } else {
+        // (an idle worker starts the fine solves of the runs polished so far)
+        let (polished, kept) = pipelined(threads, &cands, polish, select, |c| refine(&[], c));
+        (polished, kept.into_iter().map(|(_, r)| r).collect())
+    };
+    // (the explored iterations are counted again inside the polished runs)
+    iterations = iterations + polished.iter().map(|c| c.1.iterations).sum::<usize>()
+        - cands.iter().map(|c| c.1.iterations).sum::<usize>()
+        + fine.iter().map(|c| c.1.iterations).sum::<usize>();
     let mut best: Option<(usize, Run)> = None;
     for (i, run) in fine {
         if best.as_ref().is_none_or(|(_, b)| better(&run, b)) {

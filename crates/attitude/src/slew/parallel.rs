@@ -8,7 +8,7 @@
 //! depend on the thread count.
 use rayon::prelude::*;
 use rayon::ThreadPool;
-use std::sync::Mutex;
+use std::sync::{Condvar, Mutex, OnceLock};
 
 /// Pools by thread count, created on first use and kept for the life of the process.
 static POOLS: Mutex<Vec<(usize, &'static ThreadPool)>> = Mutex::new(Vec::new());
@@ -69,9 +69,148 @@ pub(super) fn par_map<I: Sync, R: Send>(
     }
 }
 
+/// Work of one [`pipelined`] worker.
+enum Job {
+    First(usize),
+    Second(usize),
+}
+
+/// The shared schedule of [`pipelined`].
+struct Schedule {
+    /// Next item of the first stage.
+    next: usize,
+    /// First-stage items finished.
+    done: usize,
+    /// Second stage started, by item.
+    started: Vec<bool>,
+    /// A worker panicked: the others stop instead of waiting for it.
+    failed: bool,
+}
+
+/// Marks the schedule failed if a worker unwinds (so the others do not wait forever; the
+/// panic itself reaches the caller through the scope).
+struct Abort<'a>(&'a Mutex<Schedule>, &'a Condvar, bool);
+
+impl Drop for Abort<'_> {
+    fn drop(&mut self) {
+        if self.2 {
+            self.0.lock().unwrap_or_else(|e| e.into_inner()).failed = true;
+            self.1.notify_all();
+        }
+    }
+}
+
+/// Two dependent stages: `first` over `items`, then `select` on all the first results
+/// (`(item, result)` in item order; returns the items to keep, in order), then `second` on
+/// those. Same results as two [`par_map`]s with `select` between them, but a worker that
+/// runs out of first-stage items does not wait for the others: it starts `second` on what
+/// `select` keeps among the results finished so far (a guess; one that the final selection
+/// drops is discarded). Returns every first result, in item order, and the final selection
+/// with its second results.
+pub(super) fn pipelined<I, A, B>(
+    threads: usize,
+    items: &[I],
+    first: impl Fn(&I) -> A + Sync,
+    select: impl Fn(&[(usize, &A)]) -> Vec<usize> + Sync,
+    second: impl Fn(&A) -> B + Sync,
+) -> (Vec<A>, Vec<(usize, B)>)
+where
+    I: Sync,
+    A: Send + Sync,
+    B: Send + Sync,
+{
+    let n = items.len();
+    let firsts: Vec<OnceLock<A>> = (0..n).map(|_| OnceLock::new()).collect();
+    let seconds: Vec<OnceLock<B>> = (0..n).map(|_| OnceLock::new()).collect();
+    let finished = || -> Vec<(usize, &A)> {
+        let done = firsts.iter().enumerate();
+        done.filter_map(|(i, a)| a.get().map(|a| (i, a))).collect()
+    };
+    let schedule = Mutex::new(Schedule {
+        next: 0,
+        done: 0,
+        started: vec![false; n],
+        failed: false,
+    });
+    let wake = Condvar::new();
+    let lock = || schedule.lock().unwrap_or_else(|e| e.into_inner());
+    let worker = || {
+        let mut abort = Abort(&schedule, &wake, true);
+        loop {
+            let job = {
+                let mut st = lock();
+                loop {
+                    if st.failed {
+                        abort.2 = false;
+                        return;
+                    }
+                    if st.next < n {
+                        st.next += 1;
+                        break Job::First(st.next - 1);
+                    }
+                    let keep = select(&finished());
+                    if let Some(&j) = keep.iter().find(|&&j| j < n && !st.started[j]) {
+                        st.started[j] = true;
+                        break Job::Second(j);
+                    }
+                    if st.done == n {
+                        // the selection is final and every part of it has started
+                        abort.2 = false;
+                        return;
+                    }
+                    st = wake.wait(st).unwrap_or_else(|e| e.into_inner());
+                }
+            };
+            match job {
+                Job::First(i) => {
+                    firsts[i].get_or_init(|| first(&items[i]));
+                    lock().done += 1;
+                }
+                Job::Second(j) => {
+                    if let Some(a) = firsts[j].get() {
+                        seconds[j].get_or_init(|| second(a));
+                    }
+                }
+            }
+            wake.notify_all();
+        }
+    };
+    let threads = resolve(threads).min(n);
+    let all = || {
+        rayon::scope(|s| {
+            for _ in 1..threads {
+                s.spawn(|_| worker());
+            }
+            worker();
+        })
+    };
+    match pool(threads).filter(|_| threads > 1) {
+        Some(p) if in_pool(p) => all(),
+        Some(p) => p.install(all),
+        None => worker(),
+    }
+    // (every item has its first result and every kept one its second; computed here only
+    // if a worker stopped early)
+    for (i, a) in firsts.iter().enumerate() {
+        a.get_or_init(|| first(&items[i]));
+    }
+    let firsts: Vec<A> = firsts
+        .into_iter()
+        .filter_map(OnceLock::into_inner)
+        .collect();
+    let keep = select(&firsts.iter().enumerate().collect::<Vec<_>>());
+    let mut seconds = seconds;
+    let kept = keep
+        .into_iter()
+        .filter(|&j| j < n)
+        .map(|j| (j, seconds[j].take().unwrap_or_else(|| second(&firsts[j]))))
+        .collect();
+    (firsts, kept)
+}
+
 #[cfg(test)]
 mod tests {
-    use super::{par_map, within};
+    use super::{par_map, pipelined, within};
 
     #[test]
     fn results_keep_the_order_of_the_items_for_any_thread_count() {
@@ -85,6 +224,70 @@ mod tests {
         for threads in [2, 3] {
             let inner = within(2, || par_map(threads, &items, |v| v * v + 1));
             assert_eq!(inner, serial, "within, {threads}");
+        }
+    }
+
+    /// Keeps the items within 2 of the smallest value, one per value, smallest first (like
+    /// the planner's selection: the lead changes as results come in).
+    fn select(done: &[(usize, &i64)]) -> Vec<usize> {
+        let mut order: Vec<(usize, i64)> = done.iter().map(|(j, v)| (*j, **v)).collect();
+        order.sort_by_key(|c| c.1);
+        let Some(lead) = order.first().map(|c| c.1) else {
+            return vec![];
+        };
+        let mut keep: Vec<(usize, i64)> = vec![];
+        for (j, v) in order {
+            if v <= lead + 2 && !keep.iter().any(|k| k.1 == v) {
+                keep.push((j, v));
+            }
+        }
+        keep.into_iter().map(|c| c.0).collect()
+    }
+
+    #[test]
+    fn pipelined_stages_equal_the_two_maps_with_the_selection_between() {
+        let items: Vec<i64> = vec![9, 4, 7, 3, 3, 12, 5, 4, 30];
+        // the first stage takes longer for some items, so early guesses differ from the end
+        let first = |&v: &i64| {
+            std::thread::sleep(std::time::Duration::from_micros(200 * (v as u64 % 5)));
+            v - 1
+        };
+        let second = |&v: &i64| v * 10;
+        let firsts: Vec<i64> = items.iter().map(first).collect();
+        let keep = select(&firsts.iter().enumerate().collect::<Vec<_>>());
+        let want: Vec<(usize, i64)> = keep.iter().map(|&j| (j, second(&firsts[j]))).collect();
+        assert_eq!(want.iter().map(|c| c.0).collect::<Vec<_>>(), vec![3, 1, 6]);
+        for threads in [1, 2, 3, 0] {
+            for _ in 0..5 {
+                let (f, kept) = pipelined(threads, &items, first, select, second);
+                assert_eq!(f, firsts, "{threads}");
+                assert_eq!(kept, want, "{threads}");
+            }
+            let inner = within(2, || pipelined(threads, &items, first, select, second));
+            assert_eq!(inner.1, want, "within, {threads}");
+        }
+        let (f, kept) = pipelined(2, &[] as &[i64], first, select, second);
+        assert!(f.is_empty() && kept.is_empty());
+    }
+
+    #[test]
+    fn a_panicking_first_stage_reaches_the_caller() {
+        let items: Vec<i64> = (0..6).collect();
+        for threads in [1, 2] {
+            let r = std::panic::catch_unwind(|| {
+                pipelined(
+                    threads,
+                    &items,
+                    |&v| {
+                        std::thread::sleep(std::time::Duration::from_millis(1));
+                        assert!(v != 2, "item 2");
+                        v
+                    },
+                    select,
+                    |&v| v,
+                )
+            });
+            assert!(r.is_err(), "{threads}");
         }
     }
 
