@@ -280,3 +280,28 @@ fn the_result_does_not_depend_on_the_thread_count() {
     );
     assert!(one.dense_violation <= 1e-6, "{}", one.dense_violation);
 }
+
+/// Solves from several threads at once share the planner's worker pool (and its pipelined
+/// polish and fine stages) and still give the single-threaded answer.
+#[test]
+fn concurrent_solves_give_the_single_threaded_answer() {
+    let m = PAPER[0].maneuver();
+    let s = |threads| SlewSettings {
+        threads,
+        ..settings(5, 25, Feasibility::Points)
+    };
+    let want = solve(&m, &s(1)).unwrap();
+    let got: Vec<_> = std::thread::scope(|scope| {
+        let handles: Vec<_> = (0..4)
+            .map(|_| scope.spawn(|| solve(&m, &s(2)).unwrap()))
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    for sol in got {
+        assert_eq!(sol.decision, want.decision);
+        assert_eq!(
+            (sol.best_start, sol.iterations),
+            (want.best_start, want.iterations)
+        );
+    }
+}

@@ -1,4 +1,5 @@
-//! The planner's parallel map over independent starts, on persistent worker threads.
+//! The planner's parallel maps over independent starts ([`par_map`], and [`pipelined`] for
+//! two dependent stages), on persistent worker threads.
 //!
 //! Spawning scoped threads costs 60-120 us per spawn on the 2-core VM this project is
 //! measured on, paid three times per solve on its critical path (exploration, polish, fine
@@ -13,8 +14,11 @@ use std::sync::{Condvar, Mutex, OnceLock};
 /// Pools by thread count, created on first use and kept for the life of the process.
 static POOLS: Mutex<Vec<(usize, &'static ThreadPool)>> = Mutex::new(Vec::new());
 
-/// The pool of `threads` workers (`None` if it cannot be created).
+/// The pool of `threads` workers (`None` for one thread, or if it cannot be created).
 fn pool(threads: usize) -> Option<&'static ThreadPool> {
+    if threads <= 1 {
+        return None;
+    }
     let mut pools = POOLS.lock().unwrap_or_else(|e| e.into_inner());
     if let Some(&(_, p)) = pools.iter().find(|(n, _)| *n == threads) {
         return Some(p);
@@ -42,7 +46,7 @@ fn resolve(threads: usize) -> usize {
 /// from outside the pool waits for a worker to wake for every dispatch).
 pub(super) fn within<R: Send>(threads: usize, f: impl FnOnce() -> R + Send) -> R {
     let threads = resolve(threads);
-    match pool(threads).filter(|_| threads > 1) {
+    match pool(threads) {
         Some(p) if !in_pool(p) => p.install(f),
         _ => f(),
     }
@@ -62,7 +66,7 @@ pub(super) fn par_map<I: Sync, R: Send>(
 ) -> Vec<R> {
     let threads = resolve(threads);
     let map = || items.par_iter().with_max_len(1).map(&f).collect();
-    match pool(threads).filter(|_| threads > 1 && items.len() > 1) {
+    match pool(threads).filter(|_| items.len() > 1) {
         Some(p) if in_pool(p) => map(),
         Some(p) => p.install(map),
         None => items.iter().map(f).collect(),
@@ -184,7 +188,7 @@ where
             worker();
         })
     };
-    match pool(threads).filter(|_| threads > 1) {
+    match pool(threads) {
         Some(p) if in_pool(p) => all(),
         Some(p) => p.install(all),
         None => worker(),
