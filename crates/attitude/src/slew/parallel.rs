@@ -179,16 +179,18 @@ where
             wake.notify_all();
         }
     };
-    let threads = resolve(threads).min(n);
+    // (the pool of `threads`, the one `within` runs on; no more workers than items)
+    let threads = resolve(threads);
+    let workers = threads.min(n);
     let all = || {
         rayon::scope(|s| {
-            for _ in 1..threads {
+            for _ in 1..workers {
                 s.spawn(|_| worker());
             }
             worker();
         })
     };
-    match pool(threads) {
+    match pool(threads).filter(|_| workers > 1) {
         Some(p) if in_pool(p) => all(),
         Some(p) => p.install(all),
         None => worker(),
@@ -272,6 +274,13 @@ mod tests {
         }
         let (f, kept) = pipelined(2, &[] as &[i64], first, select, second);
         assert!(f.is_empty() && kept.is_empty());
+        // fewer items than workers: the caller's pool, not one of the item count
+        // (no other test uses 11 threads or 5 items)
+        let few = [4i64, 3, 9, 6, 8];
+        let got = within(11, || pipelined(11, &few, first, select, second));
+        assert_eq!(got.1, vec![(1, 20), (0, 30)]);
+        let sizes: Vec<usize> = super::POOLS.lock().unwrap().iter().map(|p| p.0).collect();
+        assert!(sizes.contains(&11) && !sizes.contains(&5), "{sizes:?}");
     }
 
     #[test]
