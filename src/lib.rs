@@ -38,6 +38,7 @@ pub use flatness_core as core;
 pub use solvers;
 pub use translation;
 
+pub mod campaign;
 pub mod reproduce;
 pub mod run;
 pub mod spec;

@@ -166,7 +166,7 @@ fn d_feas() -> String {
     "continuous".into()
 }
 fn d_starts() -> usize {
-    8
+    4
 }
 fn d_seed() -> u64 {
     1

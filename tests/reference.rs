@@ -3,6 +3,7 @@
 use idvd::attitude::slew::Maneuver;
 use idvd::attitude::time_optimal::{self, Guess, ReferenceSettings, TimeOptimalSlew};
 use idvd::attitude::{Quat, RigidBody, TorqueBounds};
+use idvd::campaign::random_maneuver;
 use idvd::solvers::{Collocation, OptimalControlProblem, Pseudospectral};
 
 fn case1_180() -> Maneuver {
@@ -129,41 +130,6 @@ fn bad_inputs_are_typed_errors() {
     assert!(nan.is_err());
 }
 
-/// Deterministic pseudo-random numbers in [0, 1).
-fn lcg(state: &mut u64) -> f64 {
-    *state = state
-        .wrapping_mul(6364136223846793005)
-        .wrapping_add(1442695040888963407);
-    (*state >> 11) as f64 / (1u64 << 53) as f64
-}
-
-fn random_maneuver(seed: u64) -> Maneuver {
-    let mut s = seed.wrapping_mul(0x9E3779B97F4A7C15) | 1;
-    let mut r = || lcg(&mut s);
-    let axis = {
-        let (z, phi) = (2.0 * r() - 1.0, 2.0 * std::f64::consts::PI * r());
-        let rho = (1.0 - z * z).sqrt();
-        [rho * phi.cos(), rho * phi.sin(), z]
-    };
-    let angle = (30.0 + 150.0 * r()).to_radians();
-    let inertia = [0.5 + 2.5 * r(), 0.5 + 2.5 * r(), 0.5 + 2.5 * r()];
-    let h = angle / 2.0;
-    Maneuver::new(
-        RigidBody::principal(inertia).unwrap(),
-        TorqueBounds::symmetric([1.0; 3]).unwrap(),
-        [0.0, 0.0, 0.0, 1.0],
-        [
-            axis[0] * h.sin(),
-            axis[1] * h.sin(),
-            axis[2] * h.sin(),
-            h.cos(),
-        ],
-        [0.0; 3],
-        [0.0; 3],
-    )
-    .unwrap()
-}
-
 /// Success rate over `n` random maneuvers (axes, angles 30-180 deg, inertias), each
 /// started from its IDVD solution; a success converges (or stops at the acceptable level),
 /// beats the IDVD time and flies its Lagrange controls to within 0.01 deg of q_f.
@@ -171,7 +137,7 @@ fn campaign(n: u64, nodes: usize) -> (usize, Vec<String>) {
     let mut ok = 0;
     let mut failures = Vec::new();
     for seed in 0..n {
-        let m = random_maneuver(seed);
+        let m = random_maneuver(seed, 0.0).unwrap();
         let g = idvd_guess(&m);
         let r = time_optimal::solve(&m, &g, &settings(nodes), None);
         let good = match &r {

@@ -193,7 +193,7 @@ impl Default for SlewSettings {
             points: 100,
             speed_law: SpeedLawKind::Eq20,
             feasibility: Feasibility::Continuous,
-            starts: 8,
+            starts: 4,
             seed: 1,
             pins: vec![],
             dense_factor: 10,
@@ -581,7 +581,6 @@ fn plan(m: &Maneuver, s: &SlewSettings) -> Result<SlewSolution, AttitudeError> {
         stall_change: COARSE_STALL_CHANGE,
         ..polish_sqp.clone()
     };
-    let mut cands: Vec<(usize, Run)> = Vec::new();
     // exploration on a coarse grid (the ranking barely depends on N), polishing on `taus`
     let coarse = if s.explore_iterations > 0 {
         linspace(s.points.min(EXPLORE_POINTS))
@@ -589,17 +588,30 @@ fn plan(m: &Maneuver, s: &SlewSettings) -> Result<SlewSolution, AttitudeError> {
         taus.clone()
     };
     let threads = s.threads;
-    let explored = par_map(threads, &start_points, |x0| {
-        run_sqp(m, &layout, &coarse, x0, &explore, s.qp)
-    });
-    for (i, run) in explored.into_iter().enumerate() {
-        iterations += run.iterations;
-        cands.push((i, run));
-    }
-    cands.sort_by(|a, b| rank(&a.1).total_cmp(&rank(&b.1)));
+    let explore_start = |x0: &[f64]| run_sqp(m, &layout, &coarse, x0, &explore, s.qp);
+    // The starts to polish, with their explored runs. When every start is polished the
+    // ranking is not needed: each is explored and polished in one task (`None` below),
+    // without waiting for the other explorations.
+    let cands: Vec<(usize, Option<Run>)> = if s.polish.max(1) >= start_points.len() {
+        (0..start_points.len()).map(|i| (i, None)).collect()
+    } else {
+        let explored = par_map(threads, &start_points, |x0| explore_start(x0));
+        let mut ranked: Vec<(usize, Run)> = explored.into_iter().enumerate().collect();
+        ranked.sort_by(|a, b| rank(&a.1).total_cmp(&rank(&b.1)));
+        iterations += ranked.iter().map(|c| c.1.iterations).sum::<usize>();
+        ranked.truncate(s.polish.max(1));
+        ranked.into_iter().map(|(i, r)| (i, Some(r))).collect()
+    };
     // polish the most promising to convergence on the coarse grid (warm quasi-Newton model)
-    cands.truncate(s.polish.max(1));
-    let polish = |(i, run): &(usize, Run)| -> (usize, Run) {
+    let polish = |(i, explored): &(usize, Option<Run>)| -> (usize, Run) {
+        let fresh;
+        let run = match explored {
+            Some(r) => r,
+            None => {
+                fresh = explore_start(&start_points[*i]);
+                &fresh
+            }
+        };
         if run.status.is_converged() {
             return (*i, run.clone());
         }
@@ -667,8 +679,8 @@ fn plan(m: &Maneuver, s: &SlewSettings) -> Result<SlewSolution, AttitudeError> {
         (polished, kept.into_iter().map(|(_, r)| r).collect())
     };
     // (the explored iterations are counted again inside the polished runs)
-    iterations = iterations + polished.iter().map(|c| c.1.iterations).sum::<usize>()
-        - cands.iter().map(|c| c.1.iterations).sum::<usize>()
+    let explored: usize = cands.iter().flat_map(|c| &c.1).map(|r| r.iterations).sum();
+    iterations = iterations + polished.iter().map(|c| c.1.iterations).sum::<usize>() - explored
         + fine.iter().map(|c| c.1.iterations).sum::<usize>();
     let mut best: Option<(usize, Run)> = None;
     for (i, run) in fine {
