@@ -1,5 +1,5 @@
-//! Random maneuvers for robustness campaigns, deterministic by seed, and the multi-start
-//! study that chose the planner's default number of starts.
+//! Random maneuvers for robustness campaigns, deterministic by seed, and the comparison of
+//! planner settings on them that chose the default number of starts.
 use attitude::slew::{solve, Maneuver, SlewSettings};
 use attitude::{AttitudeError, RigidBody, TorqueBounds};
 
@@ -49,37 +49,29 @@ pub fn random_maneuver(seed: u64, track_fraction: f64) -> Result<Maneuver, Attit
     )
 }
 
-/// How often each start count misses the best branch, over a set of maneuvers.
+/// How often each settings variant misses the best branch, over a set of maneuvers.
 #[derive(Debug, Clone, PartialEq)]
-pub struct StartStudy {
-    /// The start counts compared.
-    pub counts: Vec<usize>,
+pub struct SettingsStudy {
     /// Maneuvers solved.
     pub maneuvers: usize,
-    /// Per count: maneuvers whose `t_f` is more than `1e-4` relative above the best of all
-    /// counts (a failed or unconverged solve counts as a miss).
+    /// Per variant: maneuvers whose `t_f` is more than `1e-4` relative above the best of all
+    /// variants (a failed or unconverged solve counts as a miss).
     pub misses: Vec<usize>,
-    /// Per count: the largest relative excess over the best.
+    /// Per variant: the largest relative excess over the best.
     pub worst: Vec<f64>,
 }
 
-/// Solve every maneuver with each of `counts` starts (the other settings from `base`) and
-/// compare each result with the best of all counts.
-pub fn start_study(maneuvers: &[Maneuver], base: &SlewSettings, counts: &[usize]) -> StartStudy {
-    let mut misses = vec![0; counts.len()];
-    let mut worst = vec![0.0f64; counts.len()];
+/// Solve every maneuver with each of the planner settings `variants` and compare each
+/// result with the best of all variants.
+pub fn compare_settings(maneuvers: &[Maneuver], variants: &[SlewSettings]) -> SettingsStudy {
+    let mut misses = vec![0; variants.len()];
+    let mut worst = vec![0.0f64; variants.len()];
     for m in maneuvers {
-        let tfs: Vec<f64> = counts
+        let tfs: Vec<f64> = variants
             .iter()
-            .map(|&starts| {
-                let s = SlewSettings {
-                    starts,
-                    ..base.clone()
-                };
-                match solve(m, &s) {
-                    Ok(r) if r.status.is_converged() => r.tf,
-                    _ => f64::INFINITY,
-                }
+            .map(|s| match solve(m, s) {
+                Ok(r) if r.status.is_converged() => r.tf,
+                _ => f64::INFINITY,
             })
             .collect();
         let best = tfs.iter().copied().fold(f64::INFINITY, f64::min);
@@ -95,8 +87,7 @@ pub fn start_study(maneuvers: &[Maneuver], base: &SlewSettings, counts: &[usize]
             });
         }
     }
-    StartStudy {
-        counts: counts.to_vec(),
+    SettingsStudy {
         maneuvers: maneuvers.len(),
         misses,
         worst,
@@ -125,20 +116,21 @@ mod tests {
     }
 
     #[test]
-    fn a_study_counts_the_misses_against_the_best_count() {
+    fn a_study_counts_the_misses_against_the_best_variant() {
         let m: Vec<_> = (0..2).map(|s| random_maneuver(s, 0.0).unwrap()).collect();
-        let base = SlewSettings {
+        let with = |starts| SlewSettings {
             points: 25,
+            starts,
             feasibility: attitude::slew::Feasibility::Points,
             ..SlewSettings::default()
         };
-        let st = start_study(&m, &base, &[1, 4]);
+        let st = compare_settings(&m, &[with(1), with(4)]);
         assert_eq!(st.maneuvers, 2);
-        // on each maneuver at least one count is the best
+        // on each maneuver at least one variant is the best
         assert!(st.misses.iter().sum::<usize>() <= 2, "{st:?}");
         assert!(st.worst.iter().all(|w| *w >= 0.0));
-        // the planner is deterministic: the same count never misses against itself
-        let same = start_study(&m, &base, &[4, 4]);
+        // the planner is deterministic: a variant never misses against itself
+        let same = compare_settings(&m, &[with(4), with(4)]);
         assert_eq!((same.misses, same.worst), (vec![0, 0], vec![0.0, 0.0]));
     }
 }

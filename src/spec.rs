@@ -126,6 +126,9 @@ pub struct MethodSpec {
     /// Starts of the multi-start.
     #[serde(default = "d_starts")]
     pub starts: usize,
+    /// Explored starts continued to convergence.
+    #[serde(default = "d_polish")]
+    pub polish: usize,
     /// Seed of the symmetry-breaking starts.
     #[serde(default = "d_seed")]
     pub seed: u64,
@@ -168,6 +171,9 @@ fn d_feas() -> String {
 fn d_starts() -> usize {
     4
 }
+fn d_polish() -> usize {
+    4
+}
 fn d_seed() -> u64 {
     1
 }
@@ -196,6 +202,7 @@ impl Default for MethodSpec {
             speed_law: d_law(),
             feasibility: d_feas(),
             starts: d_starts(),
+            polish: d_polish(),
             seed: d_seed(),
             pin: vec![],
             nodes: d_nodes(),
@@ -312,6 +319,9 @@ impl Spec {
         if m.starts == 0 {
             return Err(err("method.starts", "need at least 1"));
         }
+        if m.polish == 0 {
+            return Err(err("method.polish", "need at least 1"));
+        }
         let speed_law = SpeedLawKind::parse(&m.speed_law).ok_or_else(|| {
             err(
                 "method.speed_law",
@@ -370,6 +380,7 @@ impl Spec {
             speed_law,
             feasibility,
             starts: m.starts,
+            polish: m.polish,
             seed: m.seed,
             pins,
             ..SlewSettings::default()
@@ -404,6 +415,13 @@ feasibility = "points"
             (set.order, set.points, set.speed_law, set.feasibility),
             (7, 50, SpeedLawKind::Eq36, Feasibility::Points)
         );
+        assert_eq!((set.starts, set.polish), (4, 4));
+        let more =
+            Spec::parse(&GOOD.replace("points = 50", "points = 50\nstarts = 16\npolish = 16"))
+                .unwrap()
+                .settings()
+                .unwrap();
+        assert_eq!((more.starts, more.polish), (16, 16));
         assert!(s.maneuver().is_ok());
     }
 
@@ -439,6 +457,11 @@ feasibility = "points"
             .settings()
             .unwrap_err();
         assert_eq!(e.key, "method.speed_law");
+        let e = Spec::parse(&GOOD.replace("points = 50", "points = 50\npolish = 0"))
+            .unwrap()
+            .settings()
+            .unwrap_err();
+        assert_eq!(e.key, "method.polish");
         let e = Spec::parse("[body]\ninertia = 3\n").unwrap_err();
         assert!(e.key.starts_with("spec"));
     }

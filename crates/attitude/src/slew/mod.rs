@@ -55,6 +55,7 @@ use flatness_core::trajectory::{linspace, sample};
 use flatness_core::{SpeedLaw, SpeedLawKind, Trajectory};
 use serde::{Deserialize, Serialize};
 use solvers::{ClarabelQp, HessianApproximation, Scaled, Sqp, SqpSettings, SqpStatus};
+use std::sync::OnceLock;
 
 /// A maneuver: body, torque bounds and boundary attitudes and rates.
 #[derive(Debug, Clone, PartialEq)]
@@ -644,8 +645,22 @@ fn plan(m: &Maneuver, s: &SlewSettings) -> Result<SlewSolution, AttitudeError> {
         );
         (*i, r)
     };
-    let dense = linspace(s.dense_factor.max(1) * (s.points - 1) + 1);
-    let grid = DenseGrid::new(s.order, dense, 1.0 / (s.points - 1) as f64);
+    // the dense grid, built on first use (in the paper's setting by the first fine solve's
+    // worker, while the other may still be polishing)
+    let grid_cell: OnceLock<DenseGrid> = OnceLock::new();
+    let grid = || {
+        grid_cell.get_or_init(|| {
+            let dense = linspace(s.dense_factor.max(1) * (s.points - 1) + 1);
+            DenseGrid::new(s.order, dense, 1.0 / (s.points - 1) as f64)
+        })
+    };
+    // the dense check of a fine result (`None` if its curve cannot be built: then the
+    // final report below gives the error)
+    let check = |run: &Run| -> Option<DenseCheck> {
+        let full = layout.full(&run.x);
+        let profile = Profile::new(m, &layout, &full).ok()?;
+        Some(dense_check(m, &profile, grid()))
+    };
     // Continuous mode: when the evaluation points are the coarse grid, the coarse winner's
     // near-active maxima seed the moving rows of the fine solve. On a finer grid they are
     // not seeded: the fine solves are on the evaluation points alone and the rows come
@@ -665,38 +680,46 @@ fn plan(m: &Maneuver, s: &SlewSettings) -> Result<SlewSolution, AttitudeError> {
                 m,
                 &layout,
                 &polished[j].1.x,
-                &grid,
+                grid(),
                 &mut none,
                 &mut brackets,
             )?;
         }
         let kept: Vec<(usize, Run)> = keep.iter().map(|&j| polished[j].clone()).collect();
-        let fine = par_map(threads, &kept, |c| refine(&brackets, c));
+        let fine = par_map(threads, &kept, |c| (refine(&brackets, c), None));
         (polished, fine)
     } else {
-        // (an idle worker starts the fine solves of the runs polished so far)
-        let (polished, kept) = pipelined(threads, &cands, polish, select, |c| refine(&[], c));
+        // (an idle worker starts the fine solves of the runs polished so far; in the
+        // paper's setting a fine result is returned as is, so its worker also checks it on
+        // the dense grid: the winner's check is then often done before the last polish)
+        let points = s.feasibility == Feasibility::Points;
+        let (polished, kept) = pipelined(threads, &cands, polish, select, |c| {
+            let r = refine(&[], c);
+            let checked = if points { check(&r.1) } else { None };
+            (r, checked)
+        });
         (polished, kept.into_iter().map(|(_, r)| r).collect())
     };
     // (the explored iterations are counted again inside the polished runs)
     let explored: usize = cands.iter().flat_map(|c| &c.1).map(|r| r.iterations).sum();
     iterations = iterations + polished.iter().map(|c| c.1.iterations).sum::<usize>() - explored
-        + fine.iter().map(|c| c.1.iterations).sum::<usize>();
-    let mut best: Option<(usize, Run)> = None;
-    for (i, run) in fine {
-        if best.as_ref().is_none_or(|(_, b)| better(&run, b)) {
-            best = Some((i, run));
+        + fine.iter().map(|c| c.0 .1.iterations).sum::<usize>();
+    let mut best: Option<((usize, Run), Option<DenseCheck>)> = None;
+    for c in fine {
+        if best.as_ref().is_none_or(|b| better(&c.0 .1, &b.0 .1)) {
+            best = Some(c);
         }
     }
-    let (best_start, mut run) =
+    let ((best_start, mut run), mut checked) =
         best.ok_or_else(|| AttitudeError::Unmatchable("no start".into()))?;
     let mut refinements = 0;
     if s.feasibility == Feasibility::Continuous {
         for _ in 0..MAX_ROUNDS {
-            if !exchange(m, &layout, &run.x, &grid, &mut taus, &mut brackets)? {
+            if !exchange(m, &layout, &run.x, grid(), &mut taus, &mut brackets)? {
                 break;
             }
             refinements += 1;
+            checked = None;
             // warm start: the previous solution and its quasi-Newton Hessian
             let next = run_sqp_from(
                 m,
@@ -724,17 +747,10 @@ fn plan(m: &Maneuver, s: &SlewSettings) -> Result<SlewSolution, AttitudeError> {
     }
     taus.sort_by(|a, b| a.total_cmp(b));
     let (nodes, _, _) = torque_stats(m, &profile, &taus, None);
-    let (mut dense_max, _, viol) =
-        torque_stats(m, &profile, &grid.taus, Some((&grid.basis, grid.order)));
-    // the largest violation of the continuous torque: dense grid refined at its local maxima
-    let mut worst = viol.iter().copied().fold(0.0, f64::max);
-    for (t, v) in continuous_maxima(&viol, &grid.taus, |tau| violation(m, profile.torque(tau))) {
-        worst = worst.max(v);
-        let tq = profile.torque(t);
-        for i in 0..3 {
-            dense_max[i] = dense_max[i].max(tq[i].abs());
-        }
-    }
+    let DenseCheck {
+        max_abs: dense_max,
+        worst,
+    } = checked.unwrap_or_else(|| dense_check(m, &profile, grid()));
     let tf = layout.law.final_time(&p);
     let decision = layout.to_user(&full);
     let speed_params = decision[6 * layout.orders_per_end()..].to_vec();
@@ -755,6 +771,30 @@ fn plan(m: &Maneuver, s: &SlewSettings) -> Result<SlewSolution, AttitudeError> {
         maneuver: m.clone(),
         settings: s.clone(),
     })
+}
+
+/// The continuous torque of a solution on the dense grid, refined at its local maxima.
+struct DenseCheck {
+    /// Largest `|T_i|`.
+    max_abs: [f64; 3],
+    /// Largest relative violation of the bound (0 when within).
+    worst: f64,
+}
+
+/// Check the continuous torque of `profile`: the dense grid, refined at the local maxima of
+/// the violation.
+fn dense_check(m: &Maneuver, profile: &Profile, grid: &DenseGrid) -> DenseCheck {
+    let (mut max_abs, _, viol) =
+        torque_stats(m, profile, &grid.taus, Some((&grid.basis, grid.order)));
+    let mut worst = viol.iter().copied().fold(0.0, f64::max);
+    for (t, v) in continuous_maxima(&viol, &grid.taus, |tau| violation(m, profile.torque(tau))) {
+        worst = worst.max(v);
+        let tq = profile.torque(t);
+        for i in 0..3 {
+            max_abs[i] = max_abs[i].max(tq[i].abs());
+        }
+    }
+    DenseCheck { max_abs, worst }
 }
 
 /// The dense grid of the continuous check and the spacing of the evaluation points.
