@@ -16,9 +16,11 @@
 //! [`SlewSettings::polish`] most promising continue on that grid to a loose tolerance; the best
 //! of them (and every branch within 0.2 % of it, one per coarse KKT point) is then solved on
 //! the evaluation points from its coarse solution and quasi-Newton Hessian, and the best
-//! converged one is returned with the number of starts and the winner. Independent starts run
-//! on [`SlewSettings::threads`] threads (a worker done polishing starts the fine solves of the
-//! runs polished so far); the result does not depend on the thread count. The SQP works on
+//! converged one is returned with the number of starts and the winner (default 4 starts, all
+//! polished: with no more starts than polished runs, each is explored and polished in one
+//! task). Independent starts run on [`SlewSettings::threads`] threads (a worker done
+//! polishing starts the fine solves of the runs polished so far, and in the paper's setting
+//! checks them on the dense grid); the result does not depend on the thread count. The SQP works on
 //! scaled variables (accelerations by `T/I`, jerks by a rise time, the speed law by
 //! `1/(2 phi)`).
 //!
