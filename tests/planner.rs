@@ -48,6 +48,36 @@ fn table2_order5_paper_setting_matches_the_paper() {
     assert!(sol.tf < eig.tf);
 }
 
+/// In the paper's setting the dense check runs on the worker of each fine solve; the figures
+/// returned must be those of the returned trajectory. Table 4 at 100 points has two branches
+/// in the fine stage, with overshoots 4.5e-4 and 9.0e-4.
+#[test]
+fn the_reported_dense_overshoot_is_that_of_the_returned_trajectory() {
+    let m = PAPER[2].maneuver();
+    let sol = solve(&m, &settings(5, 100, Feasibility::Points)).unwrap();
+    let n = 10 * 99 + 1;
+    let (mut max_abs, mut worst) = ([0.0f64; 3], 0.0f64);
+    for j in 0..n {
+        let t = sol.torque(j as f64 / (n - 1) as f64);
+        for i in 0..3 {
+            max_abs[i] = max_abs[i].max(t[i].abs());
+            worst = worst.max(t[i] / m.bounds.max[i] - 1.0);
+            worst = worst.max(t[i] / m.bounds.min[i] - 1.0);
+        }
+    }
+    // (the reported maxima are refined between the grid points: at least the grid's, and
+    // within a hair of them)
+    for i in 0..3 {
+        let d = sol.max_abs_torque_dense[i] - max_abs[i];
+        assert!((-1e-12..=2e-5).contains(&d), "axis {i}: {d:e}");
+    }
+    let d = sol.dense_violation - worst;
+    assert!(
+        worst > 1e-4 && (-1e-12..=2e-5).contains(&d),
+        "{worst:e} {d:e}"
+    );
+}
+
 #[test]
 fn continuous_mode_bounds_the_dense_grid_and_integrates_to_the_target() {
     let m = PAPER[1].maneuver(); // Case 2, 180 deg
