@@ -67,8 +67,8 @@ fn the_reported_dense_overshoot_is_that_of_the_returned_trajectory() {
     }
     // (the reported maxima are refined between the grid points: at least the grid's, and
     // within a hair of them)
-    for i in 0..3 {
-        let d = sol.max_abs_torque_dense[i] - max_abs[i];
+    for (i, (got, grid)) in sol.max_abs_torque_dense.iter().zip(&max_abs).enumerate() {
+        let d = got - grid;
         assert!((-1e-12..=2e-5).contains(&d), "axis {i}: {d:e}");
     }
     let d = sol.dense_violation - worst;
