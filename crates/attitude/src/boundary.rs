@@ -162,9 +162,47 @@ pub fn match_boundary<T: Scalar>(
             lambda1[0].re()
         )));
     }
-    let len = k + 1;
-    let betas: Vec<Vec<f64>> = (1..=k).map(|m| low_power_coefficients(n, m, len)).collect();
+    let q0 = start.q;
+    let start = start_factors(n, start, lambda0);
+    let end = end_factors(n, end, lambda1);
+    close_rotation(n, q0, start, end)
+}
 
+/// The factors one end of the curve fixes, and the attitude they lead to: at the start
+/// `omega_1..omega_k` and `q~_k = q0 exp(omega_1) ... exp(omega_k)`, at the end
+/// `omega_{n-k+1}..omega_n` and `q~_{k+1} = qf (exp(omega_{k+2}) ... exp(omega_n))^{-1}`.
+///
+/// The two ends do not depend on each other's inputs, so their derivatives can be carried in
+/// separate dual numbers over each end's own variables (the Jacobian's matching does that).
+#[derive(Debug, Clone, PartialEq)]
+pub struct EndFactors<T> {
+    /// The end's rotation vectors, in curve order.
+    pub omega: Vec<[T; 3]>,
+    /// `q~_k` at the start, `q~_{k+1}` at the end.
+    pub attitude: Quat<T>,
+}
+
+impl<T: Scalar> EndFactors<T> {
+    /// The same factors in another scalar type (every number mapped by `f`).
+    pub fn map<U: Scalar>(&self, f: impl Fn(T) -> U) -> EndFactors<U> {
+        let q = self.attitude;
+        EndFactors {
+            omega: self.omega.iter().map(|w| w.map(&f)).collect(),
+            attitude: Quat::new(f(q.x), f(q.y), f(q.z), f(q.w)),
+        }
+    }
+}
+
+/// `omega_1..omega_k` of the order-`n` curve from the start's attitude and rate derivatives
+/// and the speed law's Taylor coefficients about `tau = 0` (inputs as [`match_boundary`]
+/// checks them).
+pub fn start_factors<T: Scalar>(
+    n: usize,
+    start: &BoundaryCondition<T>,
+    lambda0: &[T],
+) -> EndFactors<T> {
+    let k = (n - 1) / 2;
+    let len = k + 1;
     // start: q0^{-1} q(tau)
     let w0: Vec<Quat<T>> = (0..k)
         .map(|l| Quat::pure(start.rates[l]) * T::cst(1.0 / factorial(l)))
@@ -172,15 +210,35 @@ pub fn match_boundary<T: Scalar>(
     let d0 = target_series(&w0, &lambda0[..k], len);
     let mut known = vec![Quat::<T>::zero(); len];
     known[0] = Quat::identity();
-    let mut omega = vec![[T::zero(); 3]; n];
+    let mut omega = Vec::with_capacity(k);
+    let mut qk = start.q;
     for m in 1..=k {
         let diff = d0[m] - known[m];
         let c = T::cst(2.0 / binom(n, m));
         let v = [diff.x * c, diff.y * c, diff.z * c];
-        omega[m - 1] = v;
-        known = qmul_unit_series(&known, 1, &exp_series(v, &betas[m - 1], len), m, len);
+        omega.push(v);
+        qk = qk * exp(v);
+        if m < k {
+            let beta = low_power_coefficients(n, m, len);
+            known = qmul_unit_series(&known, 1, &exp_series(v, &beta, len), m, len);
+        }
     }
+    EndFactors {
+        omega,
+        attitude: qk,
+    }
+}
 
+/// `omega_{n-k+1}..omega_n` of the order-`n` curve from the end's attitude and rate
+/// derivatives and the speed law's Taylor coefficients about `tau = 1` (in powers of
+/// `tau - 1`).
+pub fn end_factors<T: Scalar>(
+    n: usize,
+    end: &BoundaryCondition<T>,
+    lambda1: &[T],
+) -> EndFactors<T> {
+    let k = (n - 1) / 2;
+    let len = k + 1;
     // end: qf^{-1} q(1 - sigma), rates and speed law seen backwards
     let wf: Vec<Quat<T>> = (0..k)
         .map(|l| {
@@ -196,32 +254,47 @@ pub fn match_boundary<T: Scalar>(
     let d1 = target_series(&wf, &lam_sigma, len);
     let mut known = vec![Quat::<T>::zero(); len];
     known[0] = Quat::identity();
+    let mut omega = Vec::with_capacity(k);
     let mut suffix = Quat::<T>::identity(); // S_i = exp(omega_{i+1}) ... exp(omega_n)
     for m in 1..=k {
-        let i = n - m + 1;
         let diff = d1[m] - known[m];
         let c = T::cst(-2.0 / binom(n, m));
         let nu = [diff.x * c, diff.y * c, diff.z * c];
-        known = qmul_unit_series(
-            &exp_series([-nu[0], -nu[1], -nu[2]], &betas[m - 1], len),
-            m,
-            &known,
-            1,
-            len,
-        );
+        if m < k {
+            let beta = low_power_coefficients(n, m, len);
+            let e = exp_series([-nu[0], -nu[1], -nu[2]], &beta, len);
+            known = qmul_unit_series(&e, m, &known, 1, len);
+        }
         let w = suffix.rotate(nu);
-        omega[i - 1] = w;
+        omega.push(w);
         suffix = exp(w) * suffix;
     }
-
-    // middle: close the rotation (Eq. 31)
-    let mut qk = start.q;
-    for w in omega.iter().take(k) {
-        qk = qk * exp(*w);
+    omega.reverse();
+    EndFactors {
+        omega,
+        attitude: end.q * suffix.conj(),
     }
-    let qk1 = end.q * suffix.conj();
-    omega[k] = log(qk.conj() * qk1)?;
-    QuatBezier::new(start.q, omega)
+}
+
+/// The whole curve from its start attitude `q0` and its two ends' factors: the middle one closes the rotation (Eq. 31),
+/// `omega_{k+1} = log(q~_k^{-1} q~_{k+1})`, so `q(1) = qf` exactly.
+pub fn close_rotation<T: Scalar>(
+    n: usize,
+    q0: Quat<T>,
+    start: EndFactors<T>,
+    end: EndFactors<T>,
+) -> Result<QuatBezier<T>, AttitudeError> {
+    let k = (n - 1) / 2;
+    if start.omega.len() != k || end.omega.len() != k {
+        return Err(AttitudeError::Unmatchable(format!(
+            "order {n} needs {k} factors from each end"
+        )));
+    }
+    let middle = log(start.attitude.conj() * end.attitude)?;
+    let mut omega = start.omega;
+    omega.push(middle);
+    omega.extend(end.omega);
+    QuatBezier::new(q0, omega)
 }
 
 fn factorial(l: usize) -> f64 {

@@ -5,9 +5,11 @@ use super::fast::Prepared;
 use super::tangent::{Scratch, Tangent, TorqueTangent};
 use super::{Maneuver, Pin};
 use crate::bernstein::{cumulative, cumulative_into, STACK_ORDER};
-use crate::boundary::{match_boundary, BoundaryCondition};
+use crate::boundary::{
+    close_rotation, end_factors, match_boundary, start_factors, BoundaryCondition, EndFactors,
+};
 use crate::rigid_body::body_rates;
-use crate::{AttitudeError, QuatBezier};
+use crate::{AttitudeError, Quat, QuatBezier};
 use flatness_core::time_map::virtual_to_time;
 use flatness_core::{Jet, Quadratic, Scalar, SpeedLaw, SpeedLawKind};
 use nalgebra::{Const, DMatrix, U1};
@@ -455,6 +457,11 @@ impl<'a> SlewNlp<'a> {
 
     /// The curve and speed-law polynomial with duals over the effective variables (free
     /// boundary derivatives, then `c0, c1, c2`).
+    ///
+    /// Each end's factors depend only on that end's boundary derivatives and the speed law
+    /// ([`EndFactors`]), so they are matched with duals over those alone (order 5: 6
+    /// components instead of 9, order 7: 9 instead of 15) and lifted to all `N` for the
+    /// middle factor, which closes the rotation.
     #[allow(clippy::type_complexity)]
     fn dual_curve<const N: usize>(
         &self,
@@ -462,23 +469,128 @@ impl<'a> SlewNlp<'a> {
     ) -> Result<(QuatBezier<DualSVec64<N>>, Quadratic<DualSVec64<N>>), SolverError> {
         let nb = 6 * self.layout.orders_per_end();
         let nbf = self.free_boundary.len();
-        let mut boundary: Vec<DualSVec64<N>> = full[..nb]
-            .iter()
-            .map(|&v| DualSVec64::<N>::from(v))
-            .collect();
-        for (e, &k) in self.free_boundary.iter().enumerate() {
-            let i = self.layout.free[k];
-            boundary[i] = Self::seed::<N>(full[i], e);
-        }
         let q = self.layout.law.quadratic(&full[nb..]);
         let qd = Quadratic {
             c0: Self::seed::<N>(q.c0, nbf),
             c1: Self::seed::<N>(q.c1, nbf + 1),
             c2: Self::seed::<N>(q.c2, nbf + 2),
         };
-        let curve = curve_from_parts(self.man, self.layout, &boundary, &qd)
-            .map_err(|e| SolverError::Invalid(e.to_string()))?;
-        Ok((curve, qd))
+        let invalid = |e: AttitudeError| SolverError::Invalid(e.to_string());
+        // (the widest end, with the law's three coefficients)
+        let side = (0..2).map(|end| self.end_variables(end).len()).max();
+        let ends = match side.unwrap_or(0) + 3 {
+            m if m > N => None,
+            0..=3 => self.end_factors_lifted::<3, N>(full, &q),
+            4..=6 => self.end_factors_lifted::<6, N>(full, &q),
+            7..=9 => self.end_factors_lifted::<9, N>(full, &q),
+            10..=12 => self.end_factors_lifted::<12, N>(full, &q),
+            13..=15 => self.end_factors_lifted::<15, N>(full, &q),
+            16..=18 => self.end_factors_lifted::<18, N>(full, &q),
+            19..=24 => self.end_factors_lifted::<24, N>(full, &q),
+            _ => None,
+        };
+        let curve = match ends {
+            Some((start, end)) => {
+                close_rotation(self.layout.order, Quat::from_f64(self.man.q0), start, end)
+            }
+            // (wider ends than the dispatch covers: the whole matching in N components)
+            None => {
+                let mut boundary: Vec<DualSVec64<N>> = full[..nb]
+                    .iter()
+                    .map(|&v| DualSVec64::<N>::from(v))
+                    .collect();
+                for (e, &k) in self.free_boundary.iter().enumerate() {
+                    let i = self.layout.free[k];
+                    boundary[i] = Self::seed::<N>(full[i], e);
+                }
+                curve_from_parts(self.man, self.layout, &boundary, &qd)
+            }
+        };
+        Ok((curve.map_err(invalid)?, qd))
+    }
+
+    /// The effective indices of the free boundary derivatives of one end (0: start, 1: end),
+    /// with their positions in the full vector.
+    fn end_variables(&self, end: usize) -> Vec<(usize, usize)> {
+        let half = 3 * self.layout.orders_per_end();
+        let range = end * half..(end + 1) * half;
+        self.free_boundary
+            .iter()
+            .enumerate()
+            .map(|(e, &k)| (e, self.layout.free[k]))
+            .filter(|(_, i)| range.contains(i))
+            .collect()
+    }
+
+    /// Both ends' factors ([`start_factors`], [`end_factors`]) with duals over the end's
+    /// own `M` variables (its free boundary derivatives, then `c0, c1, c2`), lifted to duals
+    /// over the `N` effective variables.
+    #[allow(clippy::type_complexity)]
+    fn end_factors_lifted<const M: usize, const N: usize>(
+        &self,
+        full: &[f64],
+        q: &Quadratic<f64>,
+    ) -> Option<(EndFactors<DualSVec64<N>>, EndFactors<DualSVec64<N>>)> {
+        let per_end = self.layout.orders_per_end();
+        let (n, k) = (self.layout.order, per_end + 1);
+        let nbf = self.free_boundary.len();
+        // (inputs the checked matching would reject take that path, for its error)
+        if full.iter().any(|v| !v.is_finite()) {
+            return None;
+        }
+        let mut out = Vec::with_capacity(2);
+        for end in 0..2 {
+            let vars = self.end_variables(end);
+            let ns = vars.len();
+            // component j of the end's duals -> effective variable map[j]
+            let map: Vec<usize> = vars.iter().map(|v| v.0).chain(nbf..nbf + 3).collect();
+            let seed = |v: f64, j: usize| {
+                DualSVec64::<M>::new(v, Derivative::derivative_generic(Const::<M>, U1, j))
+            };
+            let off = 3 * per_end * end;
+            let mut flat: Vec<DualSVec64<M>> = full[off..off + 3 * per_end]
+                .iter()
+                .map(|&v| DualSVec64::<M>::from(v))
+                .collect();
+            for (j, &(_, i)) in vars.iter().enumerate() {
+                flat[i - off] = seed(full[i], j);
+            }
+            let qm = Quadratic {
+                c0: seed(q.c0, ns),
+                c1: seed(q.c1, ns + 1),
+                c2: seed(q.c2, ns + 2),
+            };
+            let (q_end, w, at) = if end == 0 {
+                (self.man.q0, self.man.w0, 0.0)
+            } else {
+                (self.man.qf, self.man.wf, 1.0)
+            };
+            let mut rates = vec![w.map(DualSVec64::<M>::from)];
+            rates.extend(flat.chunks_exact(3).map(|c| [c[0], c[1], c[2]]));
+            let bc = BoundaryCondition {
+                q: Quat::from_f64(q_end),
+                rates,
+            };
+            let lambda = qm.taylor(DualSVec64::<M>::from(at), k);
+            if lambda[0].re <= 0.0 {
+                return None;
+            }
+            let factors = if end == 0 {
+                start_factors(n, &bc, &lambda)
+            } else {
+                end_factors(n, &bc, &lambda)
+            };
+            out.push(factors.map(|d| {
+                let e = d.eps.unwrap_generic(Const::<M>, U1);
+                let mut lifted = nalgebra::SVector::<f64, N>::zeros();
+                for (j, &to) in map.iter().enumerate() {
+                    lifted[to] = e[j];
+                }
+                DualSVec64::<N>::new(d.re, Derivative::some(lifted))
+            }));
+        }
+        let end = out.pop()?;
+        Some((out.pop()?, end))
     }
 
     /// Fill the Jacobian of `rows`, given `six(tau, basis, axes)`: the derivatives of a
