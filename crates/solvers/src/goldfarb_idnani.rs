@@ -148,7 +148,7 @@ impl Work {
         z.fill(0.0);
         for (k, col) in self.j.as_slice().chunks_exact(n).enumerate().skip(iq) {
             let dk = d[k];
-            for (zi, &c) in z.iter_mut().zip(col) {
+            for (zi, &c) in z.as_mut_slice().iter_mut().zip(col) {
                 *zi += c * dk;
             }
         }
@@ -183,10 +183,11 @@ impl QpSolver for GoldfarbIdnani {
         let max_iter = self.max_iter.unwrap_or(10 * (n + me + mi) + 50);
         if qp
             .g
+            .as_slice()
             .iter()
-            .chain(qp.c.iter())
-            .chain(qp.a_eq.iter())
-            .chain(qp.a_in.iter())
+            .chain(qp.c.as_slice())
+            .chain(qp.a_eq.as_slice())
+            .chain(qp.a_in.as_slice())
             .any(|v| !v.is_finite())
         {
             return Err(SolverError::NotFinite("QP data"));
@@ -206,7 +207,6 @@ impl QpSolver for GoldfarbIdnani {
             r: DMatrix::zeros(n, n),
             r_norm: 1.0,
         };
-        let row_norm: Vec<f64> = (0..mi).map(|i| qp.a_in.row(i).amax()).collect();
         // unconstrained minimum
         let mut x = -chol.solve(&qp.c);
         let mut f = 0.5 * qp.c.dot(&x);
@@ -229,13 +229,16 @@ impl QpSolver for GoldfarbIdnani {
             };
             &m.as_slice()[k * n..(k + 1) * n]
         };
+        let row_norm: Vec<f64> = (0..mi)
+            .map(|i| row(me + i).iter().fold(0.0f64, |m, v| m.max(v.abs())))
+            .collect();
         let mut slacks = DVector::zeros(mi);
         // equality constraints: a' x - b = 0, added one by one
         for i in 0..me {
             let np = row(i);
             w.directions(np, iq, &mut d, &mut z, &mut r);
-            let znp: f64 = z.iter().zip(np).map(|(a, b)| a * b).sum();
-            let viol = np.iter().zip(x.iter()).map(|(a, b)| a * b).sum::<f64>() - qp.b_eq[i];
+            let znp: f64 = z.as_slice().iter().zip(np).map(|(a, b)| a * b).sum();
+            let viol = np.iter().zip(x.as_slice()).map(|(a, b)| a * b).sum::<f64>() - qp.b_eq[i];
             let t2 = if znp.abs() > EPS { -viol / znp } else { 0.0 };
             x.axpy(t2, &z, 1.0);
             u[iq] = t2;
@@ -253,10 +256,9 @@ impl QpSolver for GoldfarbIdnani {
         let mut active = vec![false; mi];
         let mut excluded = vec![false; mi];
         let slack = |x: &DVector<f64>, i: usize| -> f64 {
-            qp.a_in
-                .row(i)
+            row(me + i)
                 .iter()
-                .zip(x.iter())
+                .zip(x.as_slice())
                 .map(|(a, b)| a * b)
                 .sum::<f64>()
                 - qp.b_in[i]
@@ -321,7 +323,7 @@ impl QpSolver for GoldfarbIdnani {
                             lq = a[k];
                         }
                     }
-                    let znp: f64 = z.iter().zip(np).map(|(a, b)| a * b).sum();
+                    let znp: f64 = z.as_slice().iter().zip(np).map(|(a, b)| a * b).sum();
                     let zz = z.norm_squared();
                     let sp = slack(&x, ip);
                     let t2 = if zz > EPS { -sp / znp } else { f64::INFINITY };

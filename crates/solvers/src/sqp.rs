@@ -229,9 +229,10 @@ fn violation(p: &Point) -> (f64, f64) {
     let mut inf = 0.0f64;
     for v in p
         .c_eq
+        .as_slice()
         .iter()
         .map(|v| v.abs())
-        .chain(p.c_in.iter().map(|v| (-v).max(0.0)))
+        .chain(p.c_in.as_slice().iter().map(|v| (-v).max(0.0)))
     {
         l1 += v;
         inf = inf.max(v);
@@ -248,7 +249,13 @@ fn evaluate<P: Nlp>(
     let mut c_eq = DVector::zeros(m_eq);
     let mut c_in = DVector::zeros(m_in);
     let f = prob.eval(x.as_slice(), c_eq.as_mut_slice(), c_in.as_mut_slice())?;
-    if !f.is_finite() || c_eq.iter().chain(c_in.iter()).any(|v| !v.is_finite()) {
+    if !f.is_finite()
+        || c_eq
+            .as_slice()
+            .iter()
+            .chain(c_in.as_slice())
+            .any(|v| !v.is_finite())
+    {
         return Err(SolverError::NotFinite("objective or constraints"));
     }
     Ok(Point {
@@ -484,9 +491,10 @@ impl<Q: QpSolver> Sqp<Q> {
                 break;
             }
             jacs += 1;
-            if g.iter()
-                .chain(j_eq.iter())
-                .chain(j_w.iter())
+            if g.as_slice()
+                .iter()
+                .chain(j_eq.as_slice())
+                .chain(j_w.as_slice())
                 .any(|v| !v.is_finite())
             {
                 status = SqpStatus::EvaluationError("non-finite gradient or Jacobian".into());
@@ -699,7 +707,7 @@ impl<Q: QpSolver> Sqp<Q> {
             let ymax = sol
                 .y_eq
                 .iter()
-                .chain(sol.y_in.rows(0, mw).iter())
+                .chain(&sol.y_in.as_slice()[..mw])
                 .fold(0.0f64, |a, v| a.max(v.abs()));
             if mu < 1.1 * ymax {
                 mu = 1.5 * ymax;
@@ -758,7 +766,7 @@ impl<Q: QpSolver> Sqp<Q> {
                         .enumerate()
                         .map(|(i, &r)| -(pt.c_in[r] - jd[i]))
                         .collect();
-                    let active: Vec<bool> = sol.y_in.iter().map(|&y| y > 0.0).collect();
+                    let active: Vec<bool> = sol.y_in.as_slice().iter().map(|&y| y > 0.0).collect();
                     if let Ok(soc) = self.qp.solve_hinted(&build(false, Some(&rhs)), &active) {
                         let xs = clamp(&(&x + soc.x.rows(0, n)));
                         if let Ok(ps) = evaluate(prob, &xs, m_eq, m_in) {
