@@ -63,6 +63,7 @@ impl<T: Scalar> Prepared<T> {
     pub fn jet2(&self, basis: &[[f64; 4]]) -> [Quat<T>; 3] {
         let zero = Quat::new(T::zero(), T::zero(), T::zero(), T::zero());
         let (mut p0, mut p1, mut p2) = (self.q0, zero, zero);
+        let mut first = true;
         for f in &self.factors {
             let [b0, b1, b2, _] = basis[f.index];
             let (e, ew) = match f.axis {
@@ -82,9 +83,20 @@ impl<T: Scalar> Prepared<T> {
             };
             let n0 = p0 * e;
             let a = p0 * ew;
-            let n1 = p1 * e + a * T::cst(b1);
-            let n2 = p2 * e + p1 * ew * T::cst(2.0 * b1) + a * T::cst(b2)
-                - n0 * (f.rho * T::cst(b1 * b1));
+            let (n1, n2) = if first {
+                // (the prefix is the constant q0: its derivatives are zero)
+                (
+                    a * T::cst(b1),
+                    a * T::cst(b2) - n0 * (f.rho * T::cst(b1 * b1)),
+                )
+            } else {
+                (
+                    p1 * e + a * T::cst(b1),
+                    p2 * e + p1 * ew * T::cst(2.0 * b1) + a * T::cst(b2)
+                        - n0 * (f.rho * T::cst(b1 * b1)),
+                )
+            };
+            first = false;
             p0 = n0;
             p1 = n1;
             p2 = n2;
