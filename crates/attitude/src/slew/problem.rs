@@ -495,18 +495,23 @@ impl<'a> SlewNlp<'a> {
             }
             // (wider ends than the dispatch covers: the whole matching in N components)
             None => {
-                let mut boundary: Vec<DualSVec64<N>> = full[..nb]
-                    .iter()
-                    .map(|&v| DualSVec64::<N>::from(v))
-                    .collect();
-                for (e, &k) in self.free_boundary.iter().enumerate() {
-                    let i = self.layout.free[k];
-                    boundary[i] = Self::seed::<N>(full[i], e);
-                }
+                let boundary = self.seeded_boundary(full, Self::seed::<N>);
                 curve_from_parts(self.man, self.layout, &boundary, &qd)
             }
         };
         Ok((curve.map_err(invalid)?, qd))
+    }
+
+    /// The boundary derivatives of `full` as `D`, each free one seeded by `seed(value, e)`
+    /// (`e` its index among the free boundary derivatives).
+    fn seeded_boundary<D: Scalar>(&self, full: &[f64], seed: impl Fn(f64, usize) -> D) -> Vec<D> {
+        let nb = 6 * self.layout.orders_per_end();
+        let mut boundary: Vec<D> = full[..nb].iter().map(|&v| D::cst(v)).collect();
+        for (e, &k) in self.free_boundary.iter().enumerate() {
+            let i = self.layout.free[k];
+            boundary[i] = seed(full[i], e);
+        }
+        boundary
     }
 
     /// The effective indices of the free boundary derivatives of one end (0: start, 1: end),
@@ -769,14 +774,7 @@ impl<'a> SlewNlp<'a> {
                 Derivative::none(),
             )
         };
-        let mut boundary: Vec<Dual2SVec64<N>> = full[..nb]
-            .iter()
-            .map(|&v| Dual2SVec64::<N>::from(v))
-            .collect();
-        for (e, &k) in self.free_boundary.iter().enumerate() {
-            let i = self.layout.free[k];
-            boundary[i] = seed(full[i], e);
-        }
+        let boundary = self.seeded_boundary(full.as_slice(), seed);
         let q = self.layout.law.quadratic(&full[nb..]);
         let qd = Quadratic {
             c0: seed(q.c0, nbf),
