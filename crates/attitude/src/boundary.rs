@@ -175,16 +175,16 @@ pub fn match_boundary<T: Scalar>(
 /// The two ends do not depend on each other's inputs, so their derivatives can be carried in
 /// separate dual numbers over each end's own variables (the Jacobian's matching does that).
 #[derive(Debug, Clone, PartialEq)]
-pub struct EndFactors<T> {
+pub(crate) struct EndFactors<T> {
     /// The end's rotation vectors, in curve order.
-    pub omega: Vec<[T; 3]>,
+    pub(crate) omega: Vec<[T; 3]>,
     /// `q~_k` at the start, `q~_{k+1}` at the end.
-    pub attitude: Quat<T>,
+    pub(crate) attitude: Quat<T>,
 }
 
 impl<T: Scalar> EndFactors<T> {
     /// The same factors in another scalar type (every number mapped by `f`).
-    pub fn map<U: Scalar>(&self, f: impl Fn(T) -> U) -> EndFactors<U> {
+    pub(crate) fn map<U: Scalar>(&self, f: impl Fn(T) -> U) -> EndFactors<U> {
         let q = self.attitude;
         EndFactors {
             omega: self.omega.iter().map(|w| w.map(&f)).collect(),
@@ -194,9 +194,9 @@ impl<T: Scalar> EndFactors<T> {
 }
 
 /// `omega_1..omega_k` of the order-`n` curve from the start's attitude and rate derivatives
-/// and the speed law's Taylor coefficients about `tau = 0` (inputs as [`match_boundary`]
-/// checks them).
-pub fn start_factors<T: Scalar>(
+/// and the speed law's Taylor coefficients about `tau = 0` (Section IV.D-E, Eqs. 25-27
+/// corrected as derived above; unchecked: the inputs as [`match_boundary`] checks them).
+pub(crate) fn start_factors<T: Scalar>(
     n: usize,
     start: &BoundaryCondition<T>,
     lambda0: &[T],
@@ -231,8 +231,8 @@ pub fn start_factors<T: Scalar>(
 
 /// `omega_{n-k+1}..omega_n` of the order-`n` curve from the end's attitude and rate
 /// derivatives and the speed law's Taylor coefficients about `tau = 1` (in powers of
-/// `tau - 1`).
-pub fn end_factors<T: Scalar>(
+/// `tau - 1`; Eq. 28 corrected, errata item 5; unchecked like [`start_factors`]).
+pub(crate) fn end_factors<T: Scalar>(
     n: usize,
     end: &BoundaryCondition<T>,
     lambda1: &[T],
@@ -276,9 +276,9 @@ pub fn end_factors<T: Scalar>(
     }
 }
 
-/// The whole curve from its start attitude `q0` and its two ends' factors: the middle one closes the rotation (Eq. 31),
-/// `omega_{k+1} = log(q~_k^{-1} q~_{k+1})`, so `q(1) = qf` exactly.
-pub fn close_rotation<T: Scalar>(
+/// The whole curve from its start attitude `q0` and its two ends' factors: the middle one
+/// closes the rotation (Eq. 31), `omega_{k+1} = log(q~_k^{-1} q~_{k+1})`, so `q(1) = qf`.
+pub(crate) fn close_rotation<T: Scalar>(
     n: usize,
     q0: Quat<T>,
     start: EndFactors<T>,
