@@ -311,8 +311,9 @@ fn the_result_does_not_depend_on_the_thread_count() {
     assert!(one.dense_violation <= 1e-6, "{}", one.dense_violation);
 }
 
-/// Solves from several threads at once share the planner's worker pool (and its pipelined
-/// polish and fine stages) and still give the single-threaded answer.
+/// Solves from several threads at once share the planner's helper threads (one solve at a
+/// time runs its pipelined polish and fine stages with them, the others alone) and still
+/// give the single-threaded answer.
 #[test]
 fn concurrent_solves_give_the_single_threaded_answer() {
     let m = PAPER[0].maneuver();

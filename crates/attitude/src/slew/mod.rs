@@ -42,6 +42,7 @@ mod parallel;
 mod problem;
 mod starts;
 mod tangent;
+mod team;
 pub use starts::starts;
 
 use parallel::{par_map, pipelined};
@@ -184,8 +185,10 @@ pub struct SlewSettings {
     /// Extra starting points (full decision vectors, e.g. a solution at fewer points),
     /// tried before the generated ones.
     pub warm_starts: Vec<Vec<f64>>,
-    /// Threads the independent starts run on (0: the machine's available parallelism).
-    /// The result does not depend on it: every start is solved the same way.
+    /// Threads the independent starts run on (0: the machine's available parallelism): the
+    /// calling thread and `threads - 1` persistent helpers, which spin for up to 2 ms after a
+    /// solve before they sleep (so that the next solve finds them awake). The result does
+    /// not depend on it: every start is solved the same way.
     pub threads: usize,
 }
 
@@ -509,12 +512,6 @@ fn better(a: &Run, b: &Run) -> bool {
 
 /// Plan a time-optimal IDVD slew.
 pub fn solve(m: &Maneuver, s: &SlewSettings) -> Result<SlewSolution, AttitudeError> {
-    // on a worker of the planner's pool: its parallel stages start without a hand-off
-    parallel::within(s.threads, || plan(m, s))
-}
-
-/// [`solve`] on the current thread (its parallel maps use the pool of `s.threads`).
-fn plan(m: &Maneuver, s: &SlewSettings) -> Result<SlewSolution, AttitudeError> {
     if s.points < 2 {
         return Err(AttitudeError::Unmatchable(
             "need at least 2 evaluation points".into(),

@@ -1,76 +1,50 @@
 //! The planner's parallel maps over independent starts ([`par_map`], and [`pipelined`] for
 //! two dependent stages), on persistent worker threads.
 //!
-//! Spawning scoped threads costs 60-120 us per spawn on the 2-core VM this project is
-//! measured on, paid three times per solve on its critical path (exploration, polish, fine
-//! solves). The rayon pools below are created once per thread count and reused; a dispatch
-//! to sleeping workers is a wake-up, not a spawn. The order of the results is the order of
-//! the items, and every item is computed the same way on any thread, so the answer does not
-//! depend on the thread count.
-use rayon::prelude::*;
-use rayon::ThreadPool;
-use std::sync::{Condvar, Mutex, OnceLock};
+//! The workers are the calling thread and the helpers of a [`team`] (persistent threads
+//! that spin for a while between jobs; see there why). The order of the results is the order
+//! of the items, and every item is computed the same way on any thread, so the answer does
+//! not depend on the thread count or on which threads took part.
+use super::team;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Mutex, OnceLock};
 
-/// Pools by thread count, created on first use and kept for the life of the process.
-static POOLS: Mutex<Vec<(usize, &'static ThreadPool)>> = Mutex::new(Vec::new());
-
-/// The pool of `threads` workers (`None` for one thread, or if it cannot be created).
-fn pool(threads: usize) -> Option<&'static ThreadPool> {
-    if threads <= 1 {
-        return None;
-    }
-    let mut pools = POOLS.lock().unwrap_or_else(|e| e.into_inner());
-    if let Some(&(_, p)) = pools.iter().find(|(n, _)| *n == threads) {
-        return Some(p);
-    }
-    let p = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .thread_name(|i| format!("idvd-slew-{i}"))
-        .build()
-        .ok()?;
-    let p: &'static ThreadPool = Box::leak(Box::new(p));
-    pools.push((threads, p));
-    Some(p)
-}
-
-/// The worker count `threads` stands for (0: the machine's available parallelism).
+/// The worker count `threads` stands for (0: the machine's available parallelism, looked
+/// up once: on Linux the lookup reads the cgroup's CPU quota, tens of microseconds).
 fn resolve(threads: usize) -> usize {
+    static AVAILABLE: OnceLock<usize> = OnceLock::new();
     match threads {
-        0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
+        0 => *AVAILABLE.get_or_init(|| std::thread::available_parallelism().map_or(1, |n| n.get())),
         t => t,
     }
 }
 
-/// Run `f` on a worker of the pool of `threads` workers, so that the parallel maps inside
-/// it start on the current worker and hand off only what the others steal (a map issued
-/// from outside the pool waits for a worker to wake for every dispatch).
-pub(super) fn within<R: Send>(threads: usize, f: impl FnOnce() -> R + Send) -> R {
-    let threads = resolve(threads);
-    match pool(threads) {
-        Some(p) if !in_pool(p) => p.install(f),
-        _ => f(),
-    }
-}
-
-/// Whether the current thread is a worker of `p`.
-fn in_pool(p: &ThreadPool) -> bool {
-    p.current_thread_index().is_some()
-}
-
 /// `f` over `items` on up to `threads` workers (0: the machine's available parallelism),
-/// results in the order of `items`; one item per task (the starts differ in cost).
-pub(super) fn par_map<I: Sync, R: Send>(
+/// results in the order of `items`; one item at a time per worker (the starts differ in
+/// cost).
+pub(super) fn par_map<I: Sync, R: Send + Sync>(
     threads: usize,
     items: &[I],
     f: impl Fn(&I) -> R + Sync,
 ) -> Vec<R> {
     let threads = resolve(threads);
-    let map = || items.par_iter().with_max_len(1).map(&f).collect();
-    match pool(threads).filter(|_| items.len() > 1) {
-        Some(p) if in_pool(p) => map(),
-        Some(p) => p.install(map),
-        None => items.iter().map(f).collect(),
+    if threads <= 1 || items.len() <= 1 {
+        return items.iter().map(f).collect();
     }
+    let results: Vec<OnceLock<R>> = items.iter().map(|_| OnceLock::new()).collect();
+    let next = AtomicUsize::new(0);
+    team::run(threads, &|| loop {
+        let i = next.fetch_add(1, Ordering::Relaxed);
+        let Some(item) = items.get(i) else {
+            return;
+        };
+        results[i].get_or_init(|| f(item));
+    });
+    results
+        .into_iter()
+        .zip(items)
+        .map(|(r, item)| r.into_inner().unwrap_or_else(|| f(item)))
+        .collect()
 }
 
 /// Work of one [`pipelined`] worker.
@@ -92,14 +66,14 @@ struct Schedule {
 }
 
 /// Marks the schedule failed if a worker unwinds (so the others do not wait forever; the
-/// panic itself reaches the caller through the scope).
-struct Abort<'a>(&'a Mutex<Schedule>, &'a Condvar, bool);
+/// panic itself reaches the caller through [`team::run`]).
+struct Abort<'a>(&'a Mutex<Schedule>, bool, &'a AtomicUsize);
 
 impl Drop for Abort<'_> {
     fn drop(&mut self) {
-        if self.2 {
+        if self.1 {
             self.0.lock().unwrap_or_else(|e| e.into_inner()).failed = true;
-            self.1.notify_all();
+            self.2.fetch_add(1, Ordering::Release);
         }
     }
 }
@@ -136,16 +110,17 @@ where
         started: vec![false; n],
         failed: false,
     });
-    let wake = Condvar::new();
+    // (changes of the schedule a waiting worker watches for, without taking the lock)
+    let version = AtomicUsize::new(0);
     let lock = || schedule.lock().unwrap_or_else(|e| e.into_inner());
     let worker = || {
-        let mut abort = Abort(&schedule, &wake, true);
+        let mut abort = Abort(&schedule, true, &version);
         loop {
             let job = {
                 let mut st = lock();
                 loop {
                     if st.failed {
-                        abort.2 = false;
+                        abort.1 = false;
                         return;
                     }
                     if st.next < n {
@@ -159,10 +134,19 @@ where
                     }
                     if st.done == n {
                         // the selection is final and every part of it has started
-                        abort.2 = false;
+                        abort.1 = false;
                         return;
                     }
-                    st = wake.wait(st).unwrap_or_else(|e| e.into_inner());
+                    // (another worker is still on a first-stage item: a busy wait, bounded by
+                    // that item, as a sleeping thread is slow to wake; on an atomic, as a
+                    // contended lock puts the other worker to sleep)
+                    let seen = version.load(Ordering::Acquire);
+                    drop(st);
+                    let mut wait = team::Backoff::new();
+                    while version.load(Ordering::Acquire) == seen {
+                        wait.pause();
+                    }
+                    st = lock();
                 }
             };
             match job {
@@ -176,24 +160,14 @@ where
                     }
                 }
             }
-            wake.notify_all();
+            version.fetch_add(1, Ordering::Release);
         }
     };
-    // (the pool of `threads`, the one `within` runs on; no more workers than items)
     let threads = resolve(threads);
-    let workers = threads.min(n);
-    let all = || {
-        rayon::scope(|s| {
-            for _ in 1..workers {
-                s.spawn(|_| worker());
-            }
-            worker();
-        })
-    };
-    match pool(threads).filter(|_| workers > 1) {
-        Some(p) if in_pool(p) => all(),
-        Some(p) => p.install(all),
-        None => worker(),
+    if threads <= 1 || n <= 1 {
+        worker();
+    } else {
+        team::run(threads, &worker);
     }
     // (every item has its first result and every kept one its second; computed here only
     // if a worker stopped early)
@@ -216,7 +190,7 @@ where
 
 #[cfg(test)]
 mod tests {
-    use super::{par_map, pipelined, within};
+    use super::{par_map, pipelined};
 
     #[test]
     fn results_keep_the_order_of_the_items_for_any_thread_count() {
@@ -226,10 +200,14 @@ mod tests {
             assert_eq!(par_map(threads, &items, |v| v * v + 1), serial, "{threads}");
         }
         assert!(par_map(2, &[] as &[u64], |v| *v).is_empty());
-        // from a worker of the same pool (the planner's case) and of another pool
+        // nested in a parallel map of the same team and of another one
         for threads in [2, 3] {
-            let inner = within(2, || par_map(threads, &items, |v| v * v + 1));
-            assert_eq!(inner, serial, "within, {threads}");
+            let inner = par_map(2, &[0, 1], |_| par_map(threads, &items, |v| v * v + 1));
+            assert_eq!(
+                inner,
+                vec![serial.clone(), serial.clone()],
+                "nested, {threads}"
+            );
         }
     }
 
@@ -269,17 +247,19 @@ mod tests {
                 assert_eq!(f, firsts, "{threads}");
                 assert_eq!(kept, want, "{threads}");
             }
-            let inner = within(2, || pipelined(threads, &items, first, select, second));
-            assert_eq!(inner.1, want, "within, {threads}");
+            let inner = par_map(2, &[0, 1], |_| {
+                pipelined(threads, &items, first, select, second)
+            });
+            assert!(inner.iter().all(|r| r.1 == want), "nested, {threads}");
         }
         let (f, kept) = pipelined(2, &[] as &[i64], first, select, second);
         assert!(f.is_empty() && kept.is_empty());
-        // fewer items than workers: the caller's pool, not one of the item count
+        // fewer items than workers: the team asked for, not one of the item count
         // (no other test uses 11 threads or 5 items)
         let few = [4i64, 3, 9, 6, 8];
-        let got = within(11, || pipelined(11, &few, first, select, second));
+        let got = pipelined(11, &few, first, select, second);
         assert_eq!(got.1, vec![(1, 20), (0, 30)]);
-        let sizes: Vec<usize> = super::POOLS.lock().unwrap().iter().map(|p| p.0).collect();
+        let sizes = super::team::sizes();
         assert!(sizes.contains(&11) && !sizes.contains(&5), "{sizes:?}");
     }
 
@@ -306,8 +286,9 @@ mod tests {
 
     #[test]
     fn work_runs_on_more_than_one_thread_when_asked() {
+        // (a team size no other test uses: a busy team runs a second caller's map alone)
         let items: Vec<usize> = (0..16).collect();
-        let ids = par_map(2, &items, |_| {
+        let ids = par_map(6, &items, |_| {
             std::thread::sleep(std::time::Duration::from_millis(2));
             std::thread::current().id()
         });
