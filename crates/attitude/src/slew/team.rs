@@ -147,9 +147,9 @@ pub(super) fn run(threads: usize, work: &(dyn Fn() + Sync)) {
 }
 
 /// The steps of a busy wait: spin hints, and yields to other threads once it has lasted
-/// [`SPIN`]. (Measured: yielding from the start, every 64 spins, let the helper join a job
-/// 1-2 us after it opened in 75 % of solves but 0.2-4 ms late in most of the others; spin
-/// hints alone, within 3 us in 90 %.)
+/// [`SPIN`]. (Traced over 200 solves: yielding from the start, every 64 spins, the helper
+/// joined a job within 4 us of its opening in 75 % of them, but the 90th percentile was
+/// 0.95 ms; with spin hints alone it was 3 us.)
 pub(super) struct Backoff {
     spins: u32,
     since: Instant,
