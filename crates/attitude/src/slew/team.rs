@@ -10,8 +10,7 @@
 //! for [`SPIN`] before it sleeps, like the OpenMP runtimes do (`OMP_WAIT_POLICY`,
 //! `KMP_BLOCKTIME`): a solve that follows another within that time finds it awake (traced:
 //! joined within 3 us of the job's start in 90 % of solves). The cost is up to [`SPIN`] of
-//! one core per helper after each parallel stage. A helper also keeps off the caller's CPU
-//! (see `cpu`).
+//! one core per helper after each parallel stage.
 //!
 //! One closure runs at a time per team; a second caller (another thread, or a parallel map
 //! nested inside a participant) runs its closure alone, on its own thread. Helpers that have
@@ -33,8 +32,6 @@ const OPEN: usize = 1 << (usize::BITS - 1);
 /// A closure shared with the helpers, and the first panic of a helper running it.
 struct Job<'a> {
     work: &'a (dyn Fn() + Sync),
-    /// The CPU the caller was on when it opened the job (`None` if unknown).
-    caller_cpu: Option<usize>,
     panic: Mutex<Option<Box<dyn Any + Send>>>,
 }
 
@@ -115,7 +112,6 @@ pub(super) fn run(threads: usize, work: &(dyn Fn() + Sync)) {
     };
     let job = Job {
         work,
-        caller_cpu: cpu::current(),
         panic: Mutex::new(None),
     };
     // SAFETY: the pointer is read by helpers only between a successful `join` and their
@@ -201,7 +197,6 @@ impl Team {
 
     /// A helper's life: wait for a job (spinning for [`SPIN`], then asleep), run it, repeat.
     fn helper(&'static self) {
-        let mut avoid = cpu::Avoid::new();
         // (epochs start at 0, the first job is 1: a helper that starts late still joins it)
         let mut last = 0;
         loop {
@@ -221,93 +216,11 @@ impl Team {
             last = self.epoch.load(SeqCst);
             // SAFETY: see `run`; the pointer is the open job's while this helper is counted
             let job = unsafe { &*self.job.load(Acquire) };
-            if let Some(c) = job.caller_cpu {
-                avoid.off(c);
-            }
             if let Err(p) = catch_unwind(AssertUnwindSafe(job.work)) {
                 let mut first = job.panic.lock().unwrap_or_else(|e| e.into_inner());
                 first.get_or_insert(p);
             }
             self.state.fetch_sub(1, Release);
-        }
-    }
-}
-
-/// Where threads run (Linux; elsewhere nothing is known and nothing is moved).
-///
-/// Traced: the kernel sometimes woke the helper on the caller's CPU, where both ran by
-/// turns for milliseconds while the other CPU idled (and a spinning helper there takes
-/// time from the caller). A helper that finds itself on the caller's CPU when it joins a job
-/// therefore restricts itself to the other CPUs it may use, which moves it at once.
-mod cpu {
-    /// The CPU the calling thread is on.
-    #[cfg(target_os = "linux")]
-    pub(super) fn current() -> Option<usize> {
-        // SAFETY: no arguments, no memory touched
-        let c = unsafe { libc::sched_getcpu() };
-        usize::try_from(c).ok()
-    }
-
-    #[cfg(not(target_os = "linux"))]
-    pub(super) fn current() -> Option<usize> {
-        None
-    }
-
-    /// A helper's CPU mask: the one it started with, less the CPU it last had to leave.
-    pub(super) struct Avoid {
-        #[cfg(target_os = "linux")]
-        allowed: Option<libc::cpu_set_t>,
-        avoided: Option<usize>,
-    }
-
-    impl Avoid {
-        #[cfg(target_os = "linux")]
-        pub(super) fn new() -> Self {
-            // SAFETY: `set` is a valid, writable cpu_set_t of the size passed
-            let allowed = unsafe {
-                let mut set: libc::cpu_set_t = std::mem::zeroed();
-                let size = std::mem::size_of::<libc::cpu_set_t>();
-                (libc::sched_getaffinity(0, size, &mut set) == 0).then_some(set)
-            };
-            Self {
-                allowed,
-                avoided: None,
-            }
-        }
-
-        #[cfg(not(target_os = "linux"))]
-        pub(super) fn new() -> Self {
-            Self { avoided: None }
-        }
-
-        /// Leave CPU `c` if this thread is on it and may run elsewhere.
-        #[cfg(target_os = "linux")]
-        pub(super) fn off(&mut self, c: usize) {
-            if current() != Some(c) || self.avoided == Some(c) {
-                return;
-            }
-            let Some(mut set) = self.allowed else {
-                return;
-            };
-            // SAFETY: `set` is a valid cpu_set_t; CPU_* check the index against its size
-            unsafe {
-                if c >= libc::CPU_SETSIZE as usize || !libc::CPU_ISSET(c, &set) {
-                    return;
-                }
-                libc::CPU_CLR(c, &mut set);
-                if libc::CPU_COUNT(&set) == 0 {
-                    return;
-                }
-                let size = std::mem::size_of::<libc::cpu_set_t>();
-                if libc::sched_setaffinity(0, size, &set) == 0 {
-                    self.avoided = Some(c);
-                }
-            }
-        }
-
-        #[cfg(not(target_os = "linux"))]
-        pub(super) fn off(&mut self, _c: usize) {
-            let _ = self.avoided;
         }
     }
 }
