@@ -143,7 +143,8 @@ pub(super) fn run(threads: usize, work: &(dyn Fn() + Sync)) {
 }
 
 /// The steps of a busy wait: spin hints, and yields to other threads once it has lasted
-/// [`SPIN`]. (Traced over 200 solves: yielding from the start, every 64 spins, the helper
+/// [`SPIN`]. (Traced over 200 solves, on a version that also moved the helper off the caller's
+/// CPU: yielding from the start, every 64 spins, the helper
 /// joined a job within 4 us of its opening in 75 % of them, but the 90th percentile was
 /// 0.95 ms; with spin hints alone it was 3 us.)
 pub(super) struct Backoff {
