@@ -23,6 +23,10 @@ pub enum CoreError {
         /// Where it is attained.
         at: f64,
     },
+    /// The speed law's final time `t_f = t(1)` is not a finite positive number (a law that
+    /// is positive but too large or too small for floating point).
+    #[error("the speed law's final time t_f = {0:e} is not a finite positive number")]
+    FinalTime(f64),
     /// A parameter vector has the wrong length.
     #[error("expected {expected} parameters, got {got}")]
     ParameterCount {

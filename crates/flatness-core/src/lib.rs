@@ -32,6 +32,7 @@ pub mod integrate;
 pub mod inverse_dynamics;
 pub mod jet;
 pub mod quadrature;
+pub mod rng;
 pub mod scalar;
 pub mod series;
 pub mod special;

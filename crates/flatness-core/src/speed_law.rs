@@ -27,7 +27,8 @@ pub trait SpeedLaw {
     fn positivity<T: Scalar>(&self, p: &[T]) -> Vec<T>;
     /// Smallest value of `lambda` on `[0, 1]` and where it is attained.
     fn min_on_unit(&self, p: &[f64]) -> (f64, f64);
-    /// Typed check that `p` has the right length, is finite, and `lambda > 0` on `[0, 1]`.
+    /// Typed check that `p` has the right length, is finite, `lambda > 0` on `[0, 1]`, and
+    /// `t_f` is a finite positive number.
     fn check(&self, p: &[f64]) -> Result<(), CoreError> {
         if p.len() != self.n_params() {
             return Err(CoreError::ParameterCount {
@@ -39,10 +40,14 @@ pub trait SpeedLaw {
             return Err(CoreError::NotFinite("speed-law parameter"));
         }
         let (min, at) = self.min_on_unit(p);
-        if min > 0.0 {
+        if min.is_nan() || min <= 0.0 {
+            return Err(CoreError::SpeedLawNotPositive { min, at });
+        }
+        let tf = self.final_time(p);
+        if tf.is_finite() && tf > 0.0 {
             Ok(())
         } else {
-            Err(CoreError::SpeedLawNotPositive { min, at })
+            Err(CoreError::FinalTime(tf))
         }
     }
 }

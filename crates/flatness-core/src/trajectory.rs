@@ -2,7 +2,7 @@
 use crate::time_map::virtual_to_time;
 use crate::{Components, CoreError, FlatOutput, InverseDynamics, SpeedLaw};
 use serde::{Deserialize, Serialize};
-use std::fmt::Write as _;
+use std::io::Write;
 
 /// States and controls sampled along a trajectory, with the virtual argument and the
 /// speed law at each sample. Row `i` of `states` belongs to `t[i]`.
@@ -42,24 +42,47 @@ impl Trajectory {
 
     /// CSV text with a header `t,tau,lambda,<states>,<controls>`.
     pub fn to_csv(&self) -> String {
-        let mut s = String::from("t,tau,lambda");
+        let mut out = Vec::new();
+        // (writing to a Vec cannot fail)
+        let _ = self.write_csv_header(&mut out);
+        let _ = self.write_csv_rows(&mut out);
+        String::from_utf8(out).unwrap_or_default()
+    }
+
+    /// The CSV header line `t,tau,lambda,<states>,<controls>`.
+    pub fn write_csv_header(&self, w: &mut dyn Write) -> std::io::Result<()> {
+        w.write_all(b"t,tau,lambda")?;
         for n in self.state_names.iter().chain(&self.control_names) {
-            s.push(',');
-            s.push_str(n);
+            write!(w, ",{n}")?;
         }
-        s.push('\n');
+        w.write_all(b"\n")
+    }
+
+    /// The CSV rows, one per sample, every number with 17 significant digits.
+    pub fn write_csv_rows(&self, w: &mut dyn Write) -> std::io::Result<()> {
         for i in 0..self.t.len() {
-            let _ = write!(
-                s,
+            write!(
+                w,
                 "{:.17e},{:.17e},{:.17e}",
                 self.t[i], self.tau[i], self.lambda[i]
-            );
+            )?;
             for v in self.states[i].iter().chain(&self.controls[i]) {
-                let _ = write!(s, ",{v:.17e}");
+                write!(w, ",{v:.17e}")?;
             }
-            s.push('\n');
+            w.write_all(b"\n")?;
         }
-        s
+        Ok(())
+    }
+
+    /// True when every time, `tau`, `lambda`, state and control is finite.
+    pub fn is_finite(&self) -> bool {
+        self.t
+            .iter()
+            .chain(&self.tau)
+            .chain(&self.lambda)
+            .chain(self.states.iter().flatten())
+            .chain(self.controls.iter().flatten())
+            .all(|v| v.is_finite())
     }
 
     /// Largest `|control|` component over all samples.

@@ -4,21 +4,8 @@ use super::problem::{curve_of, torque_with_basis, Layout};
 use super::Maneuver;
 use crate::bernstein::cumulative;
 use crate::AttitudeError;
+use flatness_core::rng::SplitMix64;
 use flatness_core::trajectory::linspace;
-
-/// A small deterministic generator (SplitMix64), so starts are reproducible.
-struct SplitMix(u64);
-
-impl SplitMix {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        (z >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-    }
-}
 
 /// Largest torque/bound ratio of a full vector on a coarse grid.
 fn torque_ratio(m: &Maneuver, layout: &Layout, full: &[f64]) -> Result<f64, AttitudeError> {
@@ -85,7 +72,7 @@ pub fn starts(
         }
     }
     let inertia = m.body.inertia();
-    let mut rng = SplitMix(seed);
+    let mut rng = SplitMix64::new(seed);
     while out.len() < count {
         let mut x = scaled.clone();
         for end in 0..2 {
@@ -94,7 +81,7 @@ pub fn starts(
                 for i in 0..3 {
                     let idx = 3 * per_end * end + 3 * j + i;
                     if layout.free.contains(&idx) {
-                        x[idx] = amp * rng.next() * m.bounds.max[i] / inertia[i][i];
+                        x[idx] = amp * rng.symmetric() * m.bounds.max[i] / inertia[i][i];
                     }
                 }
             }
