@@ -31,7 +31,9 @@ pub struct EigenaxisSlew {
 }
 
 impl EigenaxisSlew {
-    /// The time-optimal constant-acceleration eigenaxis slew from `q0` to `qf` at rest.
+    /// The time-optimal constant-acceleration eigenaxis slew from `q0` to `qf` at rest
+    /// ([`AttitudeError::ZeroManeuver`] when they are less than
+    /// [`MIN_ANGLE`](crate::slew::MIN_ANGLE) apart).
     pub fn rest_to_rest(
         body: &RigidBody,
         bounds: &TorqueBounds,
@@ -46,15 +48,8 @@ impl EigenaxisSlew {
         }
         let s = (dq.x * dq.x + dq.y * dq.y + dq.z * dq.z).sqrt();
         let angle = 2.0 * s.atan2(dq.w);
-        if s < 1e-15 {
-            return Ok(Self {
-                q0,
-                axis: [0.0, 0.0, 1.0],
-                angle: 0.0,
-                accel: f64::INFINITY,
-                tf: 0.0,
-                body: *body,
-            });
+        if angle < crate::slew::MIN_ANGLE {
+            return Err(AttitudeError::ZeroManeuver { angle });
         }
         let axis = [dq.x / s, dq.y / s, dq.z / s];
         let accel = max_acceleration(body, bounds, axis, angle);
@@ -98,6 +93,12 @@ impl EigenaxisSlew {
     /// `n >= 2` samples equally spaced in time (`tau = t / t_f`, `lambda = 1 / t_f`).
     pub fn sample(&self, n: usize) -> Trajectory {
         let n = n.max(2);
+        let taus: Vec<f64> = (0..n).map(|i| i as f64 / (n - 1) as f64).collect();
+        self.trajectory_at(&taus)
+    }
+
+    /// Samples at the virtual arguments `taus = t / t_f` (clamped to `[0, 1]`).
+    pub fn trajectory_at(&self, taus: &[f64]) -> Trajectory {
         let mut tr = Trajectory {
             t: vec![],
             tau: vec![],
@@ -109,17 +110,12 @@ impl EigenaxisSlew {
             control_names: ["Tx", "Ty", "Tz"].map(String::from).to_vec(),
             controls: vec![],
         };
-        for i in 0..n {
-            let tau = i as f64 / (n - 1) as f64;
-            let t = tau * self.tf;
+        for &tau in taus {
+            let t = tau.clamp(0.0, 1.0) * self.tf;
             let (q, w, a, tq) = self.state_at(t);
             tr.t.push(t);
             tr.tau.push(tau);
-            tr.lambda.push(if self.tf > 0.0 {
-                1.0 / self.tf
-            } else {
-                f64::INFINITY
-            });
+            tr.lambda.push(1.0 / self.tf);
             let mut s = q.to_array().to_vec();
             s.extend(w);
             s.extend(a);

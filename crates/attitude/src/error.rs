@@ -48,6 +48,13 @@ pub enum AttitudeError {
     /// A rotation of 2 pi (q = -1) has no unique logarithm.
     #[error("logarithm of a rotation by 2 pi (q = -1) is undefined")]
     LogSingular,
+    /// Start and final attitude are the same (closer than [`crate::slew::MIN_ANGLE`]) and
+    /// both rates are zero: there is nothing to plan (`t_f = 0`).
+    #[error("q0 and qf are the same attitude ({angle:e} rad apart, less than 1e-9) and both rates are zero: there is nothing to plan (t_f = 0)")]
+    ZeroManeuver {
+        /// The rotation angle between `q0` and `qf`, rad.
+        angle: f64,
+    },
     /// The boundary conditions cannot be met (e.g. speed law not positive at an end).
     #[error("boundary conditions cannot be matched: {0}")]
     Unmatchable(String),

@@ -335,7 +335,19 @@ pub struct Verification {
     pub linear_attitude_error_deg: f64,
     /// Final rate error (rad/s) flying the clipped piecewise-linear controls.
     pub linear_rate_error: f64,
+    /// Largest body rate at the nodes, rad/s (the scale of the relative rate test).
+    pub rate_scale: f64,
+    /// Whether the Lagrange controls, the method's own interpolant, reach the target:
+    /// within [`REFERENCE_ATTITUDE_TOL_DEG`] and [`REFERENCE_RATE_TOL`] `* rate_scale`.
+    /// (Their overshoot between the nodes is reported, not judged: it is the method's.)
+    pub passed: bool,
 }
+
+/// Final attitude error of the flown Lagrange controls a verified pseudospectral solution
+/// may have, degrees.
+pub const REFERENCE_ATTITUDE_TOL_DEG: f64 = 1e-2;
+/// Final rate error of the flown Lagrange controls, relative to the largest node rate.
+pub const REFERENCE_RATE_TOL: f64 = 1e-3;
 
 /// Angle (degrees) between two attitudes, sign-insensitive.
 pub fn attitude_error_deg(a: Quat<f64>, b: Quat<f64>) -> f64 {
@@ -400,11 +412,18 @@ pub fn verify(
     };
     let (la, lr) = errors(fly(m, s.tf, &|t| tr.control_lagrange(t))?);
     let (pa, pr) = errors(fly(m, s.tf, &|t| tr.control_linear(t))?);
+    let rate_scale = tr
+        .node_states
+        .iter()
+        .flat_map(|x| x[4..7].iter().map(|w| w.abs()))
+        .fold(0.0, f64::max);
     Ok(Verification {
         lagrange_overshoot: over,
         lagrange_attitude_error_deg: la,
         lagrange_rate_error: lr,
         linear_attitude_error_deg: pa,
         linear_rate_error: pr,
+        rate_scale,
+        passed: la <= REFERENCE_ATTITUDE_TOL_DEG && lr <= REFERENCE_RATE_TOL * rate_scale,
     })
 }

@@ -43,7 +43,9 @@ mod problem;
 mod starts;
 mod tangent;
 mod team;
+mod verify;
 pub use starts::starts;
+pub use verify::{SlewCheck, ATTITUDE_TOL_DEG, BOUND_TOL, RATE_TOL};
 
 use parallel::{par_map, pipelined};
 use problem::Profile;
@@ -79,7 +81,9 @@ pub struct Maneuver {
 
 impl Maneuver {
     /// Validate and build. `qf` is replaced by `-qf` when `q0 . qf < 0` (same attitude,
-    /// shorter rotation); at exactly 180 deg (`q0 . qf = 0`) it is kept as given.
+    /// shorter rotation); at exactly 180 deg (`q0 . qf = 0`) it is kept as given. A
+    /// rest-to-rest maneuver by less than [`MIN_ANGLE`] is [`AttitudeError::ZeroManeuver`]:
+    /// attitudes that close are the same within the unit-norm tolerance of the input.
     pub fn new(
         body: RigidBody,
         bounds: TorqueBounds,
@@ -96,14 +100,19 @@ impl Maneuver {
         if q0.dot(&qf) < 0.0 {
             qf = -qf;
         }
-        Ok(Self {
+        let m = Self {
             body,
             bounds,
             q0,
             qf,
             w0,
             wf,
-        })
+        };
+        let angle = m.angle();
+        if m.rest_to_rest() && angle < MIN_ANGLE {
+            return Err(AttitudeError::ZeroManeuver { angle });
+        }
+        Ok(m)
     }
 
     /// Rotation angle between the end attitudes, in `[0, pi]`.
@@ -118,6 +127,14 @@ impl Maneuver {
         self.w0.iter().chain(&self.wf).all(|&v| v == 0.0)
     }
 }
+
+/// Highest Bezier order the planner supports: order `2k + 1` varies `6 (k - 1)` boundary
+/// derivatives and three speed-law coefficients, at most [`MAX_FREE`] in all.
+pub const MAX_ORDER: usize = 2 * ((MAX_FREE - 3) / 6 + 1) + 1;
+
+/// Smallest rotation of a rest-to-rest maneuver, rad: closer attitudes are the same within
+/// the 1e-9 unit-norm tolerance of the input quaternions.
+pub const MIN_ANGLE: f64 = 1e-9;
 
 /// A boundary derivative held fixed instead of varied.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -167,7 +184,8 @@ pub struct SlewSettings {
     pub seed: u64,
     /// Pinned boundary derivatives.
     pub pins: Vec<Pin>,
-    /// Dense-grid factor for the continuous check (grid of `factor * points`).
+    /// Dense-grid factor of the continuous check: `factor` grid intervals per evaluation
+    /// interval, and never fewer than 240 in all (nor `20 n` for order `n`).
     pub dense_factor: usize,
     /// SQP settings.
     pub sqp: SqpSettings,
@@ -424,6 +442,9 @@ const EXPLORE_POINTS: usize = 25;
 /// Relative violation of the torque bound the continuous mode accepts on its dense grid
 /// (refined at the maxima).
 const CONTINUOUS_TOL: f64 = 1e-7;
+/// Fewest intervals of the dense grid of the continuous check (its spacing in `tau` at most
+/// 1/240, what `dense_factor = 10` gives at 25 evaluation points).
+const MIN_DENSE_INTERVALS: usize = 240;
 /// Maxima within this relative slack of the bound get a moving-maximum row.
 const NEAR_ACTIVE: f64 = 1e-3;
 /// Exchange rounds of the continuous mode.
@@ -582,8 +603,15 @@ pub fn solve(m: &Maneuver, s: &SlewSettings) -> Result<SlewSolution, AttitudeErr
         ..polish_sqp.clone()
     };
     // exploration on a coarse grid (the ranking barely depends on N), polishing on `taus`
+    // (in the continuous mode never on fewer than `EXPLORE_POINTS`: on a handful of points
+    // the bound holds at those points only, and the coarse problem is unbounded below)
     let coarse = if s.explore_iterations > 0 {
-        linspace(s.points.min(EXPLORE_POINTS))
+        let continuous = s.feasibility == Feasibility::Continuous;
+        linspace(if continuous {
+            EXPLORE_POINTS
+        } else {
+            s.points.min(EXPLORE_POINTS)
+        })
     } else {
         taus.clone()
     };
@@ -647,12 +675,7 @@ pub fn solve(m: &Maneuver, s: &SlewSettings) -> Result<SlewSolution, AttitudeErr
     // the dense grid, built on first use (in the paper's setting by the first fine solve's
     // worker, while the other may still be polishing)
     let grid_cell: OnceLock<DenseGrid> = OnceLock::new();
-    let grid = || {
-        grid_cell.get_or_init(|| {
-            let dense = linspace(s.dense_factor.max(1) * (s.points - 1) + 1);
-            DenseGrid::new(s.order, dense, 1.0 / (s.points - 1) as f64)
-        })
-    };
+    let grid = || grid_cell.get_or_init(|| DenseGrid::for_settings(s));
     // the dense check of a fine result (`None` if its curve cannot be built: then the
     // final report below gives the error)
     let check = |run: &Run| -> Option<DenseCheck> {
@@ -660,15 +683,15 @@ pub fn solve(m: &Maneuver, s: &SlewSettings) -> Result<SlewSolution, AttitudeErr
         let profile = Profile::new(m, &layout, &full).ok()?;
         Some(dense_check(m, &profile, grid()))
     };
-    // Continuous mode: when the evaluation points are the coarse grid, the coarse winner's
-    // near-active maxima seed the moving rows of the fine solve. On a finer grid they are
+    // Continuous mode: when the evaluation points are the coarse grid (or coarser), the
+    // coarse winner's near-active maxima seed the moving rows of the fine solve. On a finer grid they are
     // not seeded: the fine solves are on the evaluation points alone and the rows come
     // from the fine winner's maxima in the exchange rounds below (seeds from the coarse
     // grid found only some of them, e.g. 10 of 16 on Table 2 order 7, every branch's fine
     // solve then paid for the Brent searches and the round still re-solved for the rest;
     // over Tables 2-6 at 50 and 100 points: same t_f on every row, about 25 % less time).
     let mut brackets: Vec<Bracket> = Vec::new();
-    let (polished, fine) = if s.feasibility == Feasibility::Continuous && coarse.len() == taus.len()
+    let (polished, fine) = if s.feasibility == Feasibility::Continuous && coarse.len() >= taus.len()
     {
         let polished = par_map(threads, &cands, polish);
         let done: Vec<_> = polished.iter().enumerate().collect();
@@ -806,6 +829,20 @@ struct DenseGrid {
 }
 
 impl DenseGrid {
+    /// The grid of the settings: `dense_factor` points per evaluation interval, but never
+    /// coarser than [`MIN_DENSE_INTERVALS`] (nor `20 n` intervals for order `n`), so that the
+    /// check does not depend on how few evaluation points were asked for: the torque is a
+    /// smooth function of `tau` whose extrema are no closer than about `1 / n`, and each
+    /// local maximum of the grid is refined to the continuous one. Moving-maximum rows span
+    /// one evaluation interval, at most ten grid intervals.
+    fn for_settings(s: &SlewSettings) -> Self {
+        let intervals = (s.dense_factor.max(1) * (s.points - 1))
+            .max(MIN_DENSE_INTERVALS)
+            .max(20 * s.order);
+        let spacing = (1.0 / (s.points - 1) as f64).min(10.0 / intervals as f64);
+        Self::new(s.order, linspace(intervals + 1), spacing)
+    }
+
     fn new(order: usize, taus: Vec<f64>, spacing: f64) -> Self {
         let mut basis = vec![[0.0; 4]; order * taus.len()];
         for (b, &t) in basis.chunks_exact_mut(order).zip(&taus) {
