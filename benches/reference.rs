@@ -14,7 +14,7 @@ static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use idvd::attitude::time_optimal::{self, Guess, ReferenceSettings};
-use idvd::reproduce::{COARSE_NODES, PAPER};
+use idvd::{cli::reproduce::COARSE_NODES, paper::PAPER};
 
 fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("gauss_ps");

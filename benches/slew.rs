@@ -19,7 +19,7 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use idvd::attitude::slew::{solve, starts, Feasibility, Layout, QpBackend, SlewNlp, SlewSettings};
 use idvd::core::trajectory::linspace;
 use idvd::core::SpeedLawKind;
-use idvd::reproduce::PAPER;
+use idvd::paper::PAPER;
 use idvd::solvers::Nlp;
 use nalgebra::DMatrix;
 

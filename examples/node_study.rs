@@ -5,7 +5,7 @@
 //!
 //! `cargo run --release --example node_study [-- 25 50 100 200]`
 use idvd::attitude::time_optimal::{self, Guess, ReferenceSettings};
-use idvd::reproduce::{COARSE_NODES, PAPER};
+use idvd::{cli::reproduce::COARSE_NODES, paper::PAPER};
 
 fn main() {
     let nodes: Vec<usize> = {

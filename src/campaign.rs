@@ -1,7 +1,476 @@
-//! Random maneuvers for robustness campaigns, deterministic by seed, and the comparison of
-//! planner settings on them that chose the default number of starts.
-use attitude::slew::{solve, Maneuver, SlewSettings};
+//! Robustness campaigns (`idvd campaign`): many random maneuvers, each planned and each checked by the project's
+//! own forward integration, with a report of what converged-and-verified, what failed and
+//! how, and how long the solves took.
+//!
+//! The maneuvers ([`campaign_maneuver`]): uniform random attitudes `q0` and `qf` (so every
+//! angle up to 180 deg, most of them large), principal or full symmetric inertias whose
+//! principal moments span a ratio of up to 10, asymmetric per-axis torque bounds, and in
+//! 30 % of them boundary rates at both ends that the bounds can reach and hold.
+use attitude::slew::{solve, Feasibility, Maneuver, SlewSettings};
 use attitude::{AttitudeError, RigidBody, TorqueBounds};
+use flatness_core::rng::SplitMix64;
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+use std::time::Instant;
+
+/// Fraction of the maneuvers with boundary rates.
+pub const TRACK_FRACTION: f64 = 0.3;
+
+/// One random maneuver of a campaign.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CampaignManeuver {
+    /// The maneuver.
+    pub maneuver: Maneuver,
+    /// Whether the inertia is a full (non-diagonal) matrix.
+    pub full_inertia: bool,
+}
+
+/// A uniform random unit quaternion (Shoemake, "Uniform random rotations", Graphics Gems
+/// III, 1992).
+fn random_quat(r: &mut SplitMix64) -> [f64; 4] {
+    let (u1, u2, u3) = (r.uniform(), r.uniform(), r.uniform());
+    let tau = std::f64::consts::TAU;
+    let (a, b) = ((1.0 - u1).sqrt(), u1.sqrt());
+    [
+        a * (tau * u2).sin(),
+        a * (tau * u2).cos(),
+        b * (tau * u3).sin(),
+        b * (tau * u3).cos(),
+    ]
+}
+
+/// The rotation matrix of a unit quaternion (scalar last), body to reference.
+fn rotation(q: [f64; 4]) -> [[f64; 3]; 3] {
+    let [x, y, z, w] = q;
+    [
+        [
+            1.0 - 2.0 * (y * y + z * z),
+            2.0 * (x * y - z * w),
+            2.0 * (x * z + y * w),
+        ],
+        [
+            2.0 * (x * y + z * w),
+            1.0 - 2.0 * (x * x + z * z),
+            2.0 * (y * z - x * w),
+        ],
+        [
+            2.0 * (x * z - y * w),
+            2.0 * (y * z + x * w),
+            1.0 - 2.0 * (x * x + y * y),
+        ],
+    ]
+}
+
+/// Maneuver `index` of the campaign of `seed` (the same on every machine).
+///
+/// Principal moments are log-uniform in `[1, 10]`; half the bodies are rotated by a
+/// uniform random rotation (a full inertia matrix). Torque bounds are uniform in
+/// `[0.5, 2]` per axis and side. Boundary rates (in [`TRACK_FRACTION`] of the maneuvers) are
+/// uniform per axis within a quarter of the peak rate of a 180-deg bang-bang slew about that
+/// axis, `sqrt(pi a_i)` with `a_i` the smaller bound over `I_ii`, redrawn (then halved)
+/// until the gyroscopic torque `w x I w` needs at most half of every bound.
+pub fn campaign_maneuver(seed: u64, index: u64) -> Result<CampaignManeuver, AttitudeError> {
+    let mut r = SplitMix64::new(seed ^ index.wrapping_mul(0xD1B5_4A32_D192_ED03));
+    // (decorrelate consecutive indices)
+    r.next_u64();
+    let q0 = random_quat(&mut r);
+    let qf = random_quat(&mut r);
+    let d: [f64; 3] = std::array::from_fn(|_| 10f64.powf(r.uniform()));
+    let full_inertia = r.uniform() < 0.5;
+    let inertia = if full_inertia {
+        let rot = rotation(random_quat(&mut r));
+        std::array::from_fn(|i| {
+            std::array::from_fn(|j| (0..3).map(|k| rot[i][k] * d[k] * rot[j][k]).sum::<f64>())
+        })
+    } else {
+        [[d[0], 0.0, 0.0], [0.0, d[1], 0.0], [0.0, 0.0, d[2]]]
+    };
+    // exactly symmetric
+    let inertia: [[f64; 3]; 3] =
+        std::array::from_fn(|i| std::array::from_fn(|j| 0.5 * (inertia[i][j] + inertia[j][i])));
+    let body = RigidBody::new(inertia)?;
+    let tmax: [f64; 3] = std::array::from_fn(|_| r.range(0.5, 2.0));
+    let tmin: [f64; 3] = std::array::from_fn(|_| -r.range(0.5, 2.0));
+    let bounds = TorqueBounds::new(tmin, tmax)?;
+    let mut rates = [[0.0; 3]; 2];
+    if r.uniform() < TRACK_FRACTION {
+        let limit: [f64; 3] = std::array::from_fn(|i| {
+            let a = tmax[i].min(-tmin[i]) / inertia[i][i];
+            0.25 * (std::f64::consts::PI * a).sqrt()
+        });
+        for w in &mut rates {
+            let mut scale = 1.0;
+            for attempt in 0.. {
+                *w = std::array::from_fn(|i| scale * limit[i] * r.symmetric());
+                let g = body.torque(*w, [0.0; 3]);
+                if (0..3).all(|i| g[i].abs() <= 0.5 * tmax[i].min(-tmin[i])) {
+                    break;
+                }
+                if attempt >= 8 {
+                    scale *= 0.5;
+                }
+            }
+        }
+    }
+    let maneuver = Maneuver::new(body, bounds, q0, qf, rates[0], rates[1])?;
+    Ok(CampaignManeuver {
+        maneuver,
+        full_inertia,
+    })
+}
+
+/// A planner configuration of the campaign.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct Config {
+    /// Bezier order.
+    pub order: usize,
+    /// Evaluation points.
+    pub points: usize,
+    /// `points` or `continuous`.
+    pub feasibility: Feasibility,
+}
+
+/// Options of `idvd campaign`.
+#[derive(Debug, Clone)]
+pub struct CampaignOptions {
+    /// Maneuvers.
+    pub count: usize,
+    /// Seed of the maneuvers.
+    pub seed: u64,
+    /// Bezier orders, each solved for every maneuver.
+    pub orders: Vec<usize>,
+    /// Feasibility modes, each solved for every maneuver and order.
+    pub feasibilities: Vec<Feasibility>,
+    /// Evaluation points.
+    pub points: usize,
+    /// Maneuvers solved at a time (0: the machine's parallelism); each solve runs on one
+    /// thread.
+    pub threads: usize,
+    /// Print a line per failure on stderr.
+    pub verbose: bool,
+}
+
+/// Percentiles of the solve times, seconds.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Percentiles {
+    /// Median.
+    pub p50: f64,
+    /// 90th percentile.
+    pub p90: f64,
+    /// 99th percentile.
+    pub p99: f64,
+    /// Largest.
+    pub max: f64,
+}
+
+impl Percentiles {
+    fn of(times: &[f64]) -> Self {
+        let mut s = times.to_vec();
+        s.sort_by(|a, b| a.total_cmp(b));
+        let at = |q: f64| {
+            if s.is_empty() {
+                f64::NAN
+            } else {
+                s[((q * (s.len() - 1) as f64).round() as usize).min(s.len() - 1)]
+            }
+        };
+        Self {
+            p50: at(0.5),
+            p90: at(0.9),
+            p99: at(0.99),
+            max: at(1.0),
+        }
+    }
+}
+
+/// The outcome of one case (a maneuver with one configuration).
+#[derive(Debug, Clone, PartialEq)]
+enum CaseOutcome {
+    /// Converged, and the forward integration and the bound check agree.
+    Verified,
+    /// A typed failure: its kind (`MaxIterations`, `Unverified`, an error's name, ...).
+    Failed(String, String),
+    /// The planner panicked (a bug).
+    Panic(String),
+}
+
+/// A case that did not verify.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FailedCase {
+    /// Maneuver index.
+    pub index: u64,
+    /// Configuration.
+    pub config: Config,
+    /// Failure kind.
+    pub kind: String,
+    /// What was reported.
+    pub message: String,
+}
+
+/// The results of one configuration.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ConfigReport {
+    /// The configuration.
+    pub config: Config,
+    /// Cases run.
+    pub count: usize,
+    /// Converged and verified.
+    pub verified: usize,
+    /// Typed failures by kind.
+    pub failures: BTreeMap<String, usize>,
+    /// Panics.
+    pub panics: usize,
+    /// Solve-time percentiles (every case, failed ones included).
+    pub solve_time_s: Percentiles,
+}
+
+/// The campaign report (`--json`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Report {
+    /// Seed of the maneuvers.
+    pub seed: u64,
+    /// Maneuvers.
+    pub maneuvers: usize,
+    /// Cases: maneuvers times configurations.
+    pub count: usize,
+    /// Converged and verified cases.
+    pub verified: usize,
+    /// Fraction of the cases converged and verified.
+    pub verified_fraction: f64,
+    /// Typed failures by kind, all configurations.
+    pub failures: BTreeMap<String, usize>,
+    /// Cases whose solver converged but whose check failed (also under `failures` as
+    /// `Unverified`): a wrong answer the planner would have reported as right.
+    pub unverified: usize,
+    /// Panics, all configurations.
+    pub panics: usize,
+    /// Solve-time percentiles over all cases.
+    pub solve_time_s: Percentiles,
+    /// Per configuration.
+    pub configs: Vec<ConfigReport>,
+    /// Every case that did not verify.
+    pub failed_cases: Vec<FailedCase>,
+    /// Wall-clock time of the campaign, seconds.
+    pub wall_time_s: f64,
+}
+
+/// The name of an error's variant, for the failure kinds.
+fn error_kind(e: &AttitudeError) -> String {
+    let d = format!("{e:?}");
+    d.split(['(', ' ', '{'])
+        .next()
+        .unwrap_or("Error")
+        .to_string()
+}
+
+/// Plan and check one case.
+fn run_case(m: &Maneuver, c: &Config) -> (CaseOutcome, f64) {
+    let settings = SlewSettings {
+        order: c.order,
+        points: c.points,
+        feasibility: c.feasibility,
+        threads: 1,
+        ..SlewSettings::default()
+    };
+    let t = Instant::now();
+    let r = catch_unwind(AssertUnwindSafe(|| solve(m, &settings)));
+    let time = t.elapsed().as_secs_f64();
+    let outcome = match r {
+        Err(p) => CaseOutcome::Panic(panic_message(&p)),
+        Ok(Err(e)) => CaseOutcome::Failed(error_kind(&e), e.to_string()),
+        Ok(Ok(sol)) if !sol.status.is_converged() => CaseOutcome::Failed(
+            format!("{:?}", sol.status),
+            format!("t_f {} after {} iterations", sol.tf, sol.iterations),
+        ),
+        Ok(Ok(sol)) => match catch_unwind(AssertUnwindSafe(|| sol.verify())) {
+            Err(p) => CaseOutcome::Panic(panic_message(&p)),
+            Ok(Err(e)) => CaseOutcome::Failed("VerifyError".into(), e.to_string()),
+            Ok(Ok(check)) if check.passed => CaseOutcome::Verified,
+            Ok(Ok(check)) => CaseOutcome::Failed("Unverified".into(), format!("{check:?}")),
+        },
+    };
+    (outcome, time)
+}
+
+fn panic_message(p: &Box<dyn std::any::Any + Send>) -> String {
+    p.downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| p.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "panic".into())
+}
+
+/// Run a campaign.
+pub fn run(o: &CampaignOptions) -> Report {
+    let start = Instant::now();
+    let configs: Vec<Config> = o
+        .orders
+        .iter()
+        .flat_map(|&order| {
+            o.feasibilities.iter().map(move |&feasibility| Config {
+                order,
+                points: o.points,
+                feasibility,
+            })
+        })
+        .collect();
+    let threads = if o.threads == 0 {
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    } else {
+        o.threads
+    };
+    // (maneuver, config) -> (outcome, time), filled by the workers
+    let results: Mutex<Vec<Option<(CaseOutcome, f64)>>> =
+        Mutex::new(vec![None; o.count * configs.len()]);
+    let next = AtomicUsize::new(0);
+    let work = || loop {
+        let i = next.fetch_add(1, Ordering::Relaxed);
+        if i >= o.count {
+            break;
+        }
+        let man = campaign_maneuver(o.seed, i as u64);
+        for (k, c) in configs.iter().enumerate() {
+            let r = match &man {
+                Ok(m) => run_case(&m.maneuver, c),
+                Err(e) => (CaseOutcome::Failed("Generator".into(), e.to_string()), 0.0),
+            };
+            if o.verbose {
+                let what = match &r.0 {
+                    CaseOutcome::Verified => None,
+                    CaseOutcome::Failed(kind, msg) => Some(format!("{kind}: {msg}")),
+                    CaseOutcome::Panic(msg) => Some(format!("panic: {msg}")),
+                };
+                if let Some(w) = what {
+                    eprintln!("maneuver {i} order {} {:?}: {w}", c.order, c.feasibility);
+                }
+            }
+            if let Ok(mut v) = results.lock() {
+                v[i * configs.len() + k] = Some(r);
+            }
+        }
+    };
+    std::thread::scope(|s| {
+        for _ in 1..threads {
+            s.spawn(work);
+        }
+        work();
+    });
+    let results = results.into_inner().unwrap_or_default();
+    let mut per: Vec<ConfigReport> = configs
+        .iter()
+        .map(|&config| ConfigReport {
+            config,
+            count: 0,
+            verified: 0,
+            failures: BTreeMap::new(),
+            panics: 0,
+            solve_time_s: Percentiles::of(&[]),
+        })
+        .collect();
+    let mut times: Vec<Vec<f64>> = vec![Vec::new(); configs.len()];
+    let mut failed_cases = Vec::new();
+    for (j, r) in results.into_iter().enumerate() {
+        let (index, k) = ((j / configs.len()) as u64, j % configs.len());
+        let Some((outcome, time)) = r else { continue };
+        let rep = &mut per[k];
+        rep.count += 1;
+        times[k].push(time);
+        match outcome {
+            CaseOutcome::Verified => rep.verified += 1,
+            CaseOutcome::Failed(kind, message) => {
+                *rep.failures.entry(kind.clone()).or_default() += 1;
+                failed_cases.push(FailedCase {
+                    index,
+                    config: configs[k],
+                    kind,
+                    message,
+                });
+            }
+            CaseOutcome::Panic(message) => {
+                rep.panics += 1;
+                failed_cases.push(FailedCase {
+                    index,
+                    config: configs[k],
+                    kind: "panic".into(),
+                    message,
+                });
+            }
+        }
+    }
+    for (rep, t) in per.iter_mut().zip(&times) {
+        rep.solve_time_s = Percentiles::of(t);
+    }
+    let mut failures = BTreeMap::new();
+    for rep in &per {
+        for (k, v) in &rep.failures {
+            *failures.entry(k.clone()).or_default() += v;
+        }
+    }
+    let count: usize = per.iter().map(|r| r.count).sum();
+    let verified: usize = per.iter().map(|r| r.verified).sum();
+    let all: Vec<f64> = times.concat();
+    Report {
+        seed: o.seed,
+        maneuvers: o.count,
+        count,
+        verified,
+        verified_fraction: if count == 0 {
+            0.0
+        } else {
+            verified as f64 / count as f64
+        },
+        unverified: failures.get("Unverified").copied().unwrap_or(0),
+        failures,
+        panics: per.iter().map(|r| r.panics).sum(),
+        solve_time_s: Percentiles::of(&all),
+        configs: per,
+        failed_cases,
+        wall_time_s: start.elapsed().as_secs_f64(),
+    }
+}
+
+/// The report as a table for the terminal.
+pub fn table(r: &Report) -> String {
+    let mut s = format!(
+        "{} maneuvers (seed {}), {} cases in {:.1} s\n| order | feasibility | cases | verified | failures | panics | p50 (ms) | p90 (ms) | p99 (ms) | max (ms) |\n|---|---|---|---|---|---|---|---|---|---|\n",
+        r.maneuvers, r.seed, r.count, r.wall_time_s
+    );
+    for c in &r.configs {
+        let f: Vec<String> = c.failures.iter().map(|(k, v)| format!("{k} {v}")).collect();
+        s.push_str(&format!(
+            "| {} | {} | {} | {} ({:.2} %) | {} | {} | {:.1} | {:.1} | {:.1} | {:.1} |\n",
+            c.config.order,
+            format!("{:?}", c.config.feasibility).to_lowercase(),
+            c.count,
+            c.verified,
+            100.0 * c.verified as f64 / c.count.max(1) as f64,
+            if f.is_empty() {
+                "-".into()
+            } else {
+                f.join(", ")
+            },
+            c.panics,
+            1e3 * c.solve_time_s.p50,
+            1e3 * c.solve_time_s.p90,
+            1e3 * c.solve_time_s.p99,
+            1e3 * c.solve_time_s.max,
+        ));
+    }
+    s.push_str(&format!(
+        "all: {} of {} converged and verified ({:.3} %), {} unverified successes, {} panics\n",
+        r.verified,
+        r.count,
+        100.0 * r.verified_fraction,
+        r.unverified,
+        r.panics
+    ));
+    s
+}
+
+// The generator and the settings comparison of the start study (`examples/start_study.rs`):
+// about a random axis from the identity, 30-180 deg.
 
 /// A small linear congruential generator: uniform numbers in `[0, 1)`.
 struct Lcg(u64);
@@ -97,6 +566,57 @@ pub fn compare_settings(maneuvers: &[Maneuver], variants: &[SlewSettings]) -> Se
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn maneuvers_are_deterministic_and_cover_the_distribution() {
+        let ms: Vec<CampaignManeuver> =
+            (0..400).map(|i| campaign_maneuver(3, i).unwrap()).collect();
+        assert_eq!(ms[17], campaign_maneuver(3, 17).unwrap());
+        assert_ne!(ms[17], campaign_maneuver(4, 17).unwrap());
+        let tracks = ms.iter().filter(|m| !m.maneuver.rest_to_rest()).count();
+        assert!((80..=160).contains(&tracks), "{tracks}");
+        let full = ms.iter().filter(|m| m.full_inertia).count();
+        assert!((150..=250).contains(&full), "{full}");
+        let big = ms.iter().filter(|m| m.maneuver.angle() > 2.5).count();
+        assert!(big > 100, "{big}");
+        for m in &ms {
+            let m = &m.maneuver;
+            let b = m.bounds;
+            assert!(b
+                .max
+                .iter()
+                .chain(&b.min)
+                .all(|v| (0.5..=2.0).contains(&v.abs())));
+            // the held boundary rates need at most half of the bounds
+            for w in [m.w0, m.wf] {
+                let g = m.body.torque(w, [0.0; 3]);
+                assert!((0..3).all(|i| g[i].abs() <= 0.5 * b.max[i].min(-b.min[i]) + 1e-12));
+            }
+            assert!((m.q0.norm_sq() - 1.0).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn a_small_campaign_verifies_and_reports() {
+        let r = run(&CampaignOptions {
+            count: 3,
+            seed: 1,
+            orders: vec![5],
+            feasibilities: vec![Feasibility::Points, Feasibility::Continuous],
+            points: 25,
+            threads: 2,
+            verbose: false,
+        });
+        assert_eq!((r.maneuvers, r.count, r.configs.len()), (3, 6, 2));
+        assert_eq!(
+            r.verified + r.failures.values().sum::<usize>() + r.panics,
+            6
+        );
+        assert_eq!(r.panics, 0);
+        assert_eq!(r.unverified, 0);
+        assert!(r.solve_time_s.p50 > 0.0 && r.solve_time_s.p50 <= r.solve_time_s.max);
+        assert!(table(&r).contains("| 5 | continuous | 3 |"));
+    }
 
     #[test]
     fn rest_to_rest_maneuvers_do_not_depend_on_the_track_fraction() {

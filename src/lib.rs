@@ -39,6 +39,5 @@ pub use solvers;
 pub use translation;
 
 pub mod campaign;
-pub mod reproduce;
-pub mod run;
-pub mod spec;
+pub mod cli;
+pub mod paper;

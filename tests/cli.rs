@@ -137,7 +137,7 @@ fn bad_specs_exit_2_with_the_key_named() {
 #[test]
 fn non_convergence_exits_1_with_the_status() {
     // one SQP iteration cannot converge: exercise the failure path through the library
-    let case = &idvd::reproduce::PAPER[0];
+    let case = &idvd::paper::PAPER[0];
     let s = idvd::attitude::slew::SlewSettings {
         points: 25,
         starts: 1,

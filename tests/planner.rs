@@ -4,7 +4,7 @@ use idvd::attitude::slew::{solve, Feasibility, Maneuver, Pin, SlewSettings};
 use idvd::attitude::{body_rates, Quat};
 use idvd::core::time_map::virtual_to_time;
 use idvd::core::{SpeedLaw, SpeedLawKind, Trajectory};
-use idvd::reproduce::PAPER;
+use idvd::paper::PAPER;
 
 mod common;
 
@@ -195,7 +195,7 @@ fn unreachable_pinned_acceleration_is_a_typed_error() {
 #[test]
 #[ignore]
 fn every_paper_row_within_half_a_percent() {
-    let rows = idvd::reproduce::rows(false, |_| {});
+    let rows = idvd::cli::reproduce::rows(false, |_| {});
     for r in rows.iter().filter(|r| r.method == "idvd") {
         assert_eq!(r.status, "Converged", "{r:?}");
         assert!(

@@ -5,164 +5,18 @@
 //! `lambda > 0` on `[0, 1]`). Point counts are solved in the order 25, 50, 100 with the
 //! previous solution as an extra (warm) start. The paper's numbers are the reference
 //! columns; ours are computed here.
+use super::output::Outputs;
+use super::CliError;
+use crate::paper::{PaperCase, BILIMORIA_WIE, PAPER};
 use attitude::slew::SlewSolution;
 use attitude::slew::{solve, Feasibility, Maneuver, SlewSettings};
 use attitude::time_optimal::{self, Guess, ReferenceSettings, Verification};
-use attitude::{EigenaxisSlew, RigidBody, TorqueBounds};
+use attitude::EigenaxisSlew;
 use flatness_core::SpeedLawKind;
 use serde::Serialize;
 use std::fmt::Write as _;
-use std::path::PathBuf;
-use std::process::ExitCode;
+use std::path::Path;
 use std::time::Instant;
-
-/// One of the paper's test maneuvers.
-#[derive(Debug, Clone, Copy)]
-pub struct PaperCase {
-    /// Table number.
-    pub table: usize,
-    /// 1 (`I = diag(1,1,1)`) or 2 (`diag(3,1,2)`).
-    pub case: usize,
-    /// Slew angle about z, degrees.
-    pub angle_deg: f64,
-    /// Nonzero boundary rates (Table 6: `w0 = -wf = 0.1 [1,1,1]`).
-    pub rates: bool,
-    /// Paper's eigenaxis `t_f` (not in Table 6).
-    pub eigenaxis: Option<f64>,
-    /// Paper's IDVD rows `(order, points, t_f, time_s)`.
-    pub idvd: [(usize, usize, f64, f64); 6],
-    /// Paper's GPOPS rows `(nodes, time_s, t_f)`.
-    pub gpops: [(usize, f64, f64); 3],
-}
-
-/// Bilimoria and Wie's optimum for Table 2 (Case 1, 180 deg), as quoted by the paper.
-pub const BILIMORIA_WIE: f64 = 3.2431;
-
-/// Tables 2-6 of the paper (reference values as printed).
-pub const PAPER: [PaperCase; 5] = [
-    PaperCase {
-        table: 2,
-        case: 1,
-        angle_deg: 180.0,
-        rates: false,
-        eigenaxis: Some(3.5449),
-        idvd: [
-            (5, 25, 3.4289, 3.7),
-            (5, 50, 3.4373, 4.8),
-            (5, 100, 3.4382, 10.0),
-            (7, 25, 3.3756, 44.0),
-            (7, 50, 3.3769, 69.8),
-            (7, 100, 3.3776, 121.2),
-        ],
-        gpops: [
-            (25, 15.5, 3.2573),
-            (50, 200.5, 3.2859),
-            (100, 5962.8, 3.2430),
-        ],
-    },
-    PaperCase {
-        table: 3,
-        case: 2,
-        angle_deg: 180.0,
-        rates: false,
-        eigenaxis: Some(5.0133),
-        idvd: [
-            (5, 25, 4.7857, 4.8),
-            (5, 50, 4.7861, 7.6),
-            (5, 100, 4.7864, 9.5),
-            (7, 25, 4.6768, 24.3),
-            (7, 50, 4.6846, 41.2),
-            (7, 100, 4.6869, 80.4),
-        ],
-        gpops: [
-            (25, 22.2, 4.4609),
-            (50, 520.1, 4.4499),
-            (100, 1893.9, 4.4528),
-        ],
-    },
-    PaperCase {
-        table: 4,
-        case: 1,
-        angle_deg: 90.0,
-        rates: false,
-        eigenaxis: Some(2.5066),
-        idvd: [
-            (5, 25, 2.5654, 5.8),
-            (5, 50, 2.5666, 7.2),
-            (5, 100, 2.5671, 9.4),
-            (7, 25, 2.5043, 39.7),
-            (7, 50, 2.5058, 58.9),
-            (7, 100, 2.5058, 77.3),
-        ],
-        gpops: [
-            (25, 20.7, 2.4336),
-            (50, 120.0, 2.4332),
-            (100, 236.2, 2.4296),
-        ],
-    },
-    PaperCase {
-        table: 5,
-        case: 2,
-        angle_deg: 90.0,
-        rates: false,
-        eigenaxis: Some(3.5449),
-        idvd: [
-            (5, 25, 3.6277, 5.9),
-            (5, 50, 3.6307, 9.8),
-            (5, 100, 3.6316, 17.3),
-            (7, 25, 3.5373, 41.5),
-            (7, 50, 3.5389, 80.4),
-            (7, 100, 3.5394, 158.8),
-        ],
-        gpops: [
-            (25, 17.4, 3.4450),
-            (50, 166.0, 3.4408),
-            (100, 1432.1, 3.4430),
-        ],
-    },
-    PaperCase {
-        table: 6,
-        case: 1,
-        angle_deg: 90.0,
-        rates: true,
-        eigenaxis: None,
-        idvd: [
-            (5, 25, 2.5437, 5.9),
-            (5, 50, 2.5450, 5.6),
-            (5, 100, 2.5451, 6.1),
-            (7, 25, 2.4885, 27.9),
-            (7, 50, 2.4895, 41.5),
-            (7, 100, 2.4896, 90.6),
-        ],
-        gpops: [
-            (25, 48.3, 2.4028),
-            (50, 333.9, 2.4016),
-            (100, 1182.6, 2.4011),
-        ],
-    },
-];
-
-impl PaperCase {
-    /// The maneuver of this case.
-    pub fn maneuver(&self) -> Maneuver {
-        let inertia = if self.case == 1 {
-            [1.0, 1.0, 1.0]
-        } else {
-            [3.0, 1.0, 2.0]
-        };
-        let h = self.angle_deg.to_radians() / 2.0;
-        let w = if self.rates { 0.1 } else { 0.0 };
-        Maneuver::new(
-            RigidBody::principal(inertia).expect("paper inertia"),
-            TorqueBounds::symmetric([1.0; 3]).expect("paper bounds"),
-            [0.0, 0.0, 0.0, 1.0],
-            [0.0, 0.0, h.sin(), h.cos()],
-            [w; 3],
-            [-w; 3],
-        )
-        .expect("paper maneuver")
-    }
-}
 
 /// One reproduced row.
 #[derive(Debug, Clone, Serialize)]
@@ -288,7 +142,11 @@ pub fn rows(quick: bool, mut progress: impl FnMut(&Row)) -> Vec<Row> {
                     Some((sol, el)) => (
                         sol.tf,
                         *el,
-                        format!("{:?}", sol.status),
+                        // converged only when the forward flight agrees
+                        match (sol.status.is_converged(), sol.verify().map(|c| c.passed)) {
+                            (true, Ok(true)) | (false, _) => format!("{:?}", sol.status),
+                            (true, _) => "Unverified".to_string(),
+                        },
                         sol.starts,
                         sol.best_start,
                         sol.dense_violation,
@@ -386,13 +244,15 @@ fn pseudospectral_row(
     };
     let sol = time_optimal::solve(m, guess, &settings, None);
     let (tf, status, time, iterations, verification) = match &sol {
-        Ok(s) => (
-            s.tf,
-            format!("{:?}", s.status),
-            s.solve_time_s,
-            Some(s.iterations),
-            time_optimal::verify(m, s, 2000).ok(),
-        ),
+        Ok(s) => {
+            let v = time_optimal::verify(m, s, 2000).ok();
+            let status = if s.status.is_success() && !v.is_some_and(|v| v.passed) {
+                "Unverified".to_string()
+            } else {
+                format!("{:?}", s.status)
+            };
+            (s.tf, status, s.solve_time_s, Some(s.iterations), v)
+        }
         Err(e) => (f64::NAN, format!("Error({e})"), 0.0, None, None),
     };
     Row {
@@ -504,17 +364,34 @@ pub fn markdown(rows: &[Row]) -> String {
     s
 }
 
-/// The `reproduce` subcommand.
-pub fn command(
-    json: Option<PathBuf>,
-    md: Option<PathBuf>,
-    quick: bool,
-    check: bool,
-) -> Result<ExitCode, ExitCode> {
+/// Options of `idvd reproduce`.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct ReproduceOptions<'a> {
+    /// Write the rows as JSON here.
+    pub json: Option<&'a Path>,
+    /// Write the tables as Markdown here.
+    pub markdown: Option<&'a Path>,
+    /// Only the 25-point rows.
+    pub quick: bool,
+    /// Fail unless every row is within its tolerance of the paper.
+    pub check: bool,
+}
+
+/// The `reproduce` subcommand: 0 on success, 1 when a row failed or a check did not hold.
+pub fn command(o: &ReproduceOptions) -> Result<u8, CliError> {
+    let mut requested: Vec<(&'static str, &Path)> = Vec::new();
+    if let Some(p) = o.json {
+        requested.push(("--json", p));
+    }
+    if let Some(p) = o.markdown {
+        requested.push(("--markdown", p));
+    }
+    // every output is checked (and staged) before the long run
+    let mut outputs = Outputs::stage(&[], &requested)?;
     println!("Reproducing Tables 2-6 (IDVD in the paper's setting: Eq. 20 with a..e >= 0, torque bound at tau = linspace(0, 1, N));");
     println!("'free' = Eq. 36 with only lambda > 0 on [0, 1]. Times are ours (this machine) beside the paper's MATLAB times.");
     println!("Gauss pseudospectral rows: LG collocation, final state by Gauss quadrature, sparse SQP with Clarabel QPs, started from our best IDVD solution (nodes > 25: from the 25-node solution).");
-    let rows = rows(quick, |r| {
+    let rows = rows(o.quick, |r| {
         if r.start.is_some() {
             println!(
                 "table {} {:>9} {:>12} {:>4} nodes: paper {:.4}  ours {:.4} ({:+.2}%)  {:.2} s  {} iterations  {}",
@@ -548,13 +425,11 @@ pub fn command(
     });
     let md_text = markdown(&rows);
     println!("{md_text}");
-    if let Some(p) = json {
-        std::fs::write(&p, serde_json::to_string_pretty(&rows).unwrap_or_default())
-            .map_err(|_| ExitCode::from(2))?;
-    }
-    if let Some(p) = md {
-        std::fs::write(&p, &md_text).map_err(|_| ExitCode::from(2))?;
-    }
+    let json = serde_json::to_string_pretty(&rows)
+        .map_err(|e| CliError::Failed(format!("--json: {e}")))?;
+    outputs.write_text("--json", &json)?;
+    outputs.write_text("--markdown", &md_text)?;
+    outputs.commit()?;
     let failed = rows
         .iter()
         .filter(|r| r.method == "idvd" && r.status != "Converged")
@@ -569,11 +444,11 @@ pub fn command(
         .count();
     if failed + ps_failed > 0 {
         eprintln!(
-            "{failed} IDVD rows and {ps_failed} IDVD-started pseudospectral rows did not converge"
+            "error: {failed} IDVD rows and {ps_failed} IDVD-started pseudospectral rows did not converge"
         );
-        return Ok(ExitCode::from(1));
+        return Ok(1);
     }
-    if check {
+    if o.check {
         let within = |r: &Row| {
             if r.method == "idvd" {
                 r.rel_diff <= 0.005
@@ -593,9 +468,9 @@ pub fn command(
             );
         }
         if !bad.is_empty() {
-            return Ok(ExitCode::from(1));
+            return Ok(1);
         }
         println!("check: every IDVD row within 0.5 % of the paper, every eigenaxis row at the closed form, every 100-node pseudospectral row within 0.2 % of the paper");
     }
-    Ok(ExitCode::SUCCESS)
+    Ok(0)
 }

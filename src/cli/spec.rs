@@ -1,0 +1,553 @@
+//! The `idvd solve` specification (TOML), validated key by key into a maneuver and a
+//! method. Every error names the key at fault; nothing the user wrote is changed or
+//! ignored: keys that do not apply to the chosen method are errors too.
+use super::reader::{err, parse_toml, short, short_list, Section, SpecError, VectorOrMatrix};
+use attitude::slew::{Feasibility, Maneuver, Pin, SlewSettings, MAX_ORDER};
+use attitude::time_optimal::ReferenceSettings;
+use attitude::{AttitudeError, RigidBody, TorqueBounds};
+use flatness_core::SpeedLawKind;
+
+/// Largest number of evaluation points (`method.points`).
+pub const MAX_POINTS: usize = 10_000;
+/// Largest number of starts (`method.starts`).
+pub const MAX_STARTS: usize = 256;
+/// Largest number of collocation nodes (`method.nodes`).
+pub const MAX_NODES: usize = 400;
+/// Fewest collocation nodes.
+pub const MIN_NODES: usize = 4;
+/// Largest SQP iteration limit of the pseudospectral solve (`method.max_iter`).
+pub const MAX_ITER: usize = 10_000;
+/// Range of principal moments of inertia and of torque-bound magnitudes the numerics are
+/// tested on (any consistent units).
+pub const MAGNITUDE: (f64, f64) = (1e-12, 1e12);
+/// Largest ratio between principal moments, and between torque-bound magnitudes.
+pub const MAX_RATIO: f64 = 1e6;
+/// Range of the bound-limited angular accelerations `bound_i / I_ii`, rad/s^2 (time scales
+/// of 1e-4 to 1e4 s).
+pub const ACCELERATION: (f64, f64) = (1e-8, 1e8);
+/// Largest boundary body rate per axis, rad/s.
+pub const MAX_RATE: f64 = 1e3;
+
+/// A validated spec.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Spec {
+    /// `model = "attitude"` (the default): a rigid-body slew.
+    Attitude(AttitudeSpec),
+}
+
+/// An attitude spec: `[body]`, `[boundary]`, `[method]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AttitudeSpec {
+    /// The maneuver of `[body]` and `[boundary]`.
+    pub maneuver: Maneuver,
+    /// The method of `[method]`.
+    pub method: AttitudeMethod,
+}
+
+/// How the slew is planned.
+#[derive(Debug, Clone, PartialEq)]
+pub enum AttitudeMethod {
+    /// `name = "idvd"`.
+    Idvd(SlewSettings),
+    /// `name = "eigenaxis"`: the rest-to-rest bang-bang baseline, sampled at `points`.
+    Eigenaxis {
+        /// Rows of the trajectory output.
+        points: usize,
+    },
+    /// `name = "pseudospectral"`: the true minimum-time slew.
+    Pseudospectral {
+        /// Transcription and solver settings.
+        settings: ReferenceSettings,
+        /// The initial guess.
+        start: ReferenceStart,
+    },
+}
+
+/// The initial guess of the pseudospectral solve.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ReferenceStart {
+    /// The IDVD solution of the spec's IDVD keys.
+    Idvd(SlewSettings),
+    /// The eigenaxis slew, perturbed off its symmetric KKT point.
+    Eigenaxis,
+}
+
+impl ReferenceStart {
+    /// `"idvd"` or `"eigenaxis"`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            ReferenceStart::Idvd(_) => "idvd",
+            ReferenceStart::Eigenaxis => "eigenaxis",
+        }
+    }
+}
+
+const ROOT_KEYS: &[&str] = &["model", "body", "boundary", "method"];
+const BODY_KEYS: &[&str] = &["inertia", "torque_max", "torque_min"];
+const BOUNDARY_KEYS: &[&str] = &["q0", "qf", "w0", "wf"];
+/// The keys of the IDVD planner (also the warm start of the pseudospectral solve).
+const IDVD_KEYS: &[&str] = &[
+    "order",
+    "points",
+    "speed_law",
+    "feasibility",
+    "starts",
+    "polish",
+    "seed",
+    "pin",
+];
+/// The keys of the pseudospectral solve.
+const PS_KEYS: &[&str] = &["nodes", "collocation", "start", "coarse_nodes", "max_iter"];
+const PIN_KEYS: &[&str] = &["at", "derivative", "value"];
+
+impl Spec {
+    /// Parse and validate TOML text.
+    pub fn parse(text: &str) -> Result<Self, SpecError> {
+        let root = parse_toml(text)?;
+        let top = Section::new("", &root, ROOT_KEYS)?;
+        top.choice("model", &["attitude"])?;
+        attitude(&top).map(Spec::Attitude)
+    }
+}
+
+fn attitude(top: &Section) -> Result<AttitudeSpec, SpecError> {
+    let body_sec = top.section_req("body", BODY_KEYS)?;
+    let (body, bounds) = body(&body_sec)?;
+    let b = top.section_req("boundary", BOUNDARY_KEYS)?;
+    let q0 = b.vector_req::<4>("q0")?;
+    let qf = b.vector_req::<4>("qf")?;
+    attitude::Quat::unit(q0, "q0").map_err(|e| err("boundary.q0", e))?;
+    attitude::Quat::unit(qf, "qf").map_err(|e| err("boundary.qf", e))?;
+    let mut rates = [[0.0; 3]; 2];
+    for (w, k) in rates.iter_mut().zip(["w0", "wf"]) {
+        if let Some(v) = b.vector::<3>(k)? {
+            if v.iter().any(|x| x.abs() > MAX_RATE) {
+                return Err(err(
+                    &b.key(k),
+                    format!(
+                        "body rates above {} rad/s per axis are not supported, got {}",
+                        short(MAX_RATE),
+                        short_list(&v)
+                    ),
+                ));
+            }
+            *w = v;
+        }
+    }
+    let maneuver =
+        Maneuver::new(body, bounds, q0, qf, rates[0], rates[1]).map_err(|e| match e {
+            AttitudeError::ZeroManeuver { .. } => err("boundary.qf", e),
+            other => err("boundary", other),
+        })?;
+    let empty = toml::Table::new();
+    let all_method_keys: Vec<&str> = ["name"]
+        .iter()
+        .chain(IDVD_KEYS)
+        .chain(PS_KEYS)
+        .copied()
+        .collect();
+    let m = match top.section("method", &all_method_keys)? {
+        Some(s) => s,
+        None => Section::new("method", &empty, &all_method_keys)?,
+    };
+    let name = m
+        .choice("name", &["idvd", "eigenaxis", "pseudospectral"])?
+        .unwrap_or("idvd");
+    let method = match name {
+        "eigenaxis" => {
+            not_applicable(&m, name, &all_method_keys, &["name", "points"])?;
+            if !maneuver.rest_to_rest() {
+                let k = if maneuver.w0 != [0.0; 3] { "w0" } else { "wf" };
+                return Err(err(
+                    &format!("boundary.{k}"),
+                    "the eigenaxis baseline is rest to rest: w0 and wf must be zero",
+                ));
+            }
+            AttitudeMethod::Eigenaxis {
+                points: m.count("points", 2, MAX_POINTS)?.unwrap_or(DEFAULT_POINTS),
+            }
+        }
+        "pseudospectral" => {
+            let start = m.choice("start", &["idvd", "eigenaxis"])?.unwrap_or("idvd");
+            if start == "eigenaxis" {
+                let mut applies = vec!["name"];
+                applies.extend(PS_KEYS);
+                not_applicable(
+                    &m,
+                    "pseudospectral\" with start = \"eigenaxis",
+                    &all_method_keys,
+                    &applies,
+                )?;
+            }
+            let settings = reference_settings(&m)?;
+            let start = if start == "idvd" {
+                ReferenceStart::Idvd(slew_settings(&m, &maneuver)?)
+            } else {
+                ReferenceStart::Eigenaxis
+            };
+            AttitudeMethod::Pseudospectral { settings, start }
+        }
+        _ => {
+            let mut applies = vec!["name"];
+            applies.extend(IDVD_KEYS);
+            not_applicable(&m, name, &all_method_keys, &applies)?;
+            AttitudeMethod::Idvd(slew_settings(&m, &maneuver)?)
+        }
+    };
+    Ok(AttitudeSpec { maneuver, method })
+}
+
+/// The first key of `m` that is a method key but not one of `applies`.
+fn not_applicable(
+    m: &Section,
+    name: &str,
+    all: &[&str],
+    applies: &[&str],
+) -> Result<(), SpecError> {
+    let extra: Vec<&str> = all
+        .iter()
+        .copied()
+        .filter(|k| !applies.contains(k))
+        .collect();
+    if let Some(k) = m.present(&extra).first() {
+        return Err(err(
+            &m.key(k),
+            format!(
+                "does not apply to name = \"{name}\" (its keys: {})",
+                applies.join(", ")
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// `[body]`: the rigid body and its torque bounds, within the ranges the numerics carry.
+fn body(s: &Section) -> Result<(RigidBody, TorqueBounds), SpecError> {
+    let ik = s.key("inertia");
+    let inertia = s
+        .vector_or_matrix("inertia")?
+        .ok_or_else(|| err(&ik, "missing (required)"))?;
+    let matrix = match inertia {
+        VectorOrMatrix::Vector(d) => {
+            if d.iter().any(|&x| x <= 0.0) {
+                return Err(err(
+                    &ik,
+                    format!("principal moments must be positive, got {}", short_list(&d)),
+                ));
+            }
+            [[d[0], 0.0, 0.0], [0.0, d[1], 0.0], [0.0, 0.0, d[2]]]
+        }
+        VectorOrMatrix::Matrix(m) => m,
+    };
+    let body = RigidBody::new(matrix).map_err(|e| err(&ik, e))?;
+    let eig = nalgebra::Matrix3::from_fn(|i, j| matrix[i][j])
+        .symmetric_eigenvalues()
+        .iter()
+        .copied()
+        .collect::<Vec<f64>>();
+    let (lo, hi) = eig
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(a, b), &x| (a.min(x), b.max(x)));
+    in_range(&ik, "principal moments", lo, hi)?;
+    let tmax = s.vector_req::<3>("torque_max")?;
+    if tmax.iter().any(|&v| v <= 0.0) {
+        return Err(err(
+            &s.key("torque_max"),
+            format!("must be positive, got {}", short_list(&tmax)),
+        ));
+    }
+    let tmin = match s.vector::<3>("torque_min")? {
+        Some(v) => {
+            if v.iter().any(|&x| x >= 0.0) {
+                return Err(err(
+                    &s.key("torque_min"),
+                    format!("must be negative, got {}", short_list(&v)),
+                ));
+            }
+            v
+        }
+        None => tmax.map(|v| -v),
+    };
+    let mags: Vec<f64> = tmax.iter().chain(&tmin).map(|v| v.abs()).collect();
+    let (blo, bhi) = mags
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(a, b), &x| (a.min(x), b.max(x)));
+    let bk = if s.has("torque_min") && tmin.iter().any(|v| v.abs() == blo || v.abs() == bhi) {
+        s.key("torque_min")
+    } else {
+        s.key("torque_max")
+    };
+    in_range(&bk, "torque bounds", blo, bhi)?;
+    for i in 0..3 {
+        let a = tmax[i].min(-tmin[i]) / matrix[i][i];
+        if !(ACCELERATION.0..=ACCELERATION.1).contains(&a) {
+            return Err(err(
+                &s.key("torque_max"),
+                format!(
+                    "bound over inertia on axis {i} gives an angular acceleration of {} rad/s^2; \
+                     {}..{} rad/s^2 is supported (check the units of body.inertia and body.torque_max)",
+                    short(a),
+                    short(ACCELERATION.0),
+                    short(ACCELERATION.1)
+                ),
+            ));
+        }
+    }
+    let bounds = TorqueBounds::new(tmin, tmax).map_err(|e| err(&s.key("torque_min"), e))?;
+    Ok((body, bounds))
+}
+
+/// Magnitudes within [`MAGNITUDE`] and their ratio within [`MAX_RATIO`].
+fn in_range(key: &str, what: &str, lo: f64, hi: f64) -> Result<(), SpecError> {
+    if lo < MAGNITUDE.0 || hi > MAGNITUDE.1 {
+        return Err(err(
+            key,
+            format!(
+                "{what} must lie in {}..{}, got {}..{}",
+                short(MAGNITUDE.0),
+                short(MAGNITUDE.1),
+                short(lo),
+                short(hi)
+            ),
+        ));
+    }
+    if hi / lo > MAX_RATIO {
+        return Err(err(
+            key,
+            format!(
+                "{what} span a ratio of {}; at most {} is supported",
+                short(hi / lo),
+                short(MAX_RATIO)
+            ),
+        ));
+    }
+    Ok(())
+}
+
+const DEFAULT_POINTS: usize = 100;
+
+/// The IDVD keys of `[method]`.
+fn slew_settings(m: &Section, man: &Maneuver) -> Result<SlewSettings, SpecError> {
+    let d = SlewSettings::default();
+    let speed_law = match m.choice("speed_law", &["eq20", "eq36", "eq20-cone"])? {
+        Some(s) => SpeedLawKind::parse(s).ok_or_else(|| err(&m.key("speed_law"), "unknown"))?,
+        None => d.speed_law,
+    };
+    let order = match m.integer("order", i64::MIN, i64::MAX)? {
+        None => d.order,
+        Some(o) if o < 3 || o % 2 == 0 || o > MAX_ORDER as i64 => {
+            return Err(err(
+                &m.key("order"),
+                format!("must be odd, 3..={MAX_ORDER}, got {o}"),
+            ))
+        }
+        Some(o) => o as usize,
+    };
+    let points = m.count("points", 2, MAX_POINTS)?.unwrap_or(DEFAULT_POINTS);
+    let feasibility = match m.choice("feasibility", &["continuous", "points"])? {
+        Some("points") => Feasibility::Points,
+        Some(_) => Feasibility::Continuous,
+        None => d.feasibility,
+    };
+    let starts = m.count("starts", 1, MAX_STARTS)?.unwrap_or(d.starts);
+    let polish = match m.count("polish", 1, MAX_STARTS)? {
+        Some(p) if p > starts => {
+            return Err(err(
+                &m.key("polish"),
+                format!("at most method.starts ({starts}) starts can be polished, got {p}"),
+            ))
+        }
+        Some(p) => p,
+        // (the default polishes every start up to the default count)
+        None => d.polish.min(starts),
+    };
+    let seed = m
+        .integer("seed", 0, i64::MAX)?
+        .map(|s| s as u64)
+        .unwrap_or(d.seed);
+    let pins = pins(m, order, man)?;
+    Ok(SlewSettings {
+        order,
+        points,
+        speed_law,
+        feasibility,
+        starts,
+        polish,
+        seed,
+        pins,
+        ..d
+    })
+}
+
+/// The `[[method.pin]]` tables.
+fn pins(m: &Section, order: usize, man: &Maneuver) -> Result<Vec<Pin>, SpecError> {
+    let k = (order - 1) / 2;
+    let mut pins: Vec<Pin> = Vec::new();
+    for (i, p) in m.sections("pin", PIN_KEYS)?.iter().enumerate() {
+        let key = format!("method.pin[{i}]");
+        if k < 2 {
+            return Err(err(
+                &key,
+                format!(
+                    "order {order} varies no boundary derivative (order 2k + 1 varies the body-rate \
+                     derivatives 1..=k-1 at each end): pins need order 5 or more"
+                ),
+            ));
+        }
+        let at_end = match p.choice("at", &["start", "end"])? {
+            Some(a) => a == "end",
+            None => {
+                return Err(err(
+                    &p.key("at"),
+                    "missing (required: \"start\" or \"end\")",
+                ))
+            }
+        };
+        let derivative = p
+            .count("derivative", 1, k - 1)?
+            .ok_or_else(|| err(&p.key("derivative"), "missing (required)"))?;
+        let value = p.vector_req::<3>("value")?;
+        if pins
+            .iter()
+            .any(|q| q.at_end == at_end && q.derivative == derivative)
+        {
+            return Err(err(
+                &key,
+                format!(
+                    "derivative {derivative} at the {} is pinned twice",
+                    if at_end { "end" } else { "start" }
+                ),
+            ));
+        }
+        if derivative == 1 {
+            // a pinned angular acceleration fixes the boundary torque (Eq. 1)
+            let w = if at_end { man.wf } else { man.w0 };
+            let t = man.body.torque(w, value);
+            if (0..3).any(|i| t[i] > man.bounds.max[i] || t[i] < man.bounds.min[i]) {
+                return Err(err(
+                    &p.key("value"),
+                    format!(
+                        "this angular acceleration needs the torque {} N m, outside the bounds",
+                        short_list(&t)
+                    ),
+                ));
+            }
+        }
+        pins.push(Pin {
+            at_end,
+            derivative,
+            value,
+        });
+    }
+    Ok(pins)
+}
+
+/// The pseudospectral keys of `[method]`.
+fn reference_settings(m: &Section) -> Result<ReferenceSettings, SpecError> {
+    let nodes = m.count("nodes", MIN_NODES, MAX_NODES)?.unwrap_or(100);
+    let collocation = match m.choice("collocation", &["gauss", "radau"])? {
+        Some("radau") => solvers::Collocation::Radau,
+        _ => solvers::Collocation::Gauss,
+    };
+    let coarse_nodes = match m.count("coarse_nodes", 0, MAX_NODES)? {
+        Some(0) => None,
+        Some(c) if c < MIN_NODES || c >= nodes => {
+            return Err(err(
+                &m.key("coarse_nodes"),
+                format!(
+                    "must be 0 (no continuation) or {MIN_NODES}..{} (below method.nodes), got {c}",
+                    nodes - 1
+                ),
+            ))
+        }
+        Some(c) => Some(c),
+        // (the default continues from 25 nodes when there are more)
+        None => (nodes > DEFAULT_COARSE).then_some(DEFAULT_COARSE),
+    };
+    let max_iter = m.count("max_iter", 1, MAX_ITER)?.unwrap_or(150);
+    Ok(ReferenceSettings {
+        collocation,
+        nodes,
+        coarse_nodes,
+        sqp: solvers::SparseSqpSettings::default().max_iter(max_iter),
+        ..Default::default()
+    })
+}
+
+const DEFAULT_COARSE: usize = 25;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const GOOD: &str = r#"
+[body]
+inertia = [3.0, 1.0, 2.0]
+torque_max = [1.0, 1.0, 1.0]
+[boundary]
+q0 = [0.0, 0.0, 0.0, 1.0]
+qf = [0.0, 0.0, 1.0, 0.0]
+[method]
+name = "idvd"
+order = 7
+points = 50
+speed_law = "eq36"
+feasibility = "points"
+"#;
+
+    fn settings(text: &str) -> SlewSettings {
+        match Spec::parse(text).unwrap() {
+            Spec::Attitude(AttitudeSpec {
+                method: AttitudeMethod::Idvd(s),
+                ..
+            }) => s,
+            other => panic!("{other:?}"),
+        }
+    }
+
+    fn key_of(text: &str) -> String {
+        Spec::parse(text).unwrap_err().key
+    }
+
+    #[test]
+    fn parses_and_validates() {
+        let set = settings(GOOD);
+        assert_eq!(
+            (set.order, set.points, set.speed_law, set.feasibility),
+            (7, 50, SpeedLawKind::Eq36, Feasibility::Points)
+        );
+        assert_eq!((set.starts, set.polish), (4, 4));
+        let more = settings(&GOOD.replace("points = 50", "points = 50\nstarts = 16\npolish = 16"));
+        assert_eq!((more.starts, more.polish), (16, 16));
+        // fewer starts than the default polish: every start is polished
+        let two = settings(&GOOD.replace("points = 50", "points = 50\nstarts = 2"));
+        assert_eq!((two.starts, two.polish), (2, 2));
+    }
+
+    #[test]
+    fn errors_name_the_key() {
+        let cases = [
+            ("points = 50", "points = 50\nbogus = 1", "method.bogus"),
+            (
+                "[0.0, 0.0, 1.0, 0.0]",
+                "[0.0, 0.0, 1.0, 0.5]",
+                "boundary.qf",
+            ),
+            ("[3.0, 1.0, 2.0]", "[3.0, -1.0, 2.0]", "body.inertia"),
+            (
+                "torque_max = [1.0, 1.0, 1.0]",
+                "torque_max = [1.0, 0.0, 1.0]",
+                "body.torque_max",
+            ),
+            ("order = 7", "order = 6", "method.order"),
+            ("order = 7", "order = 51", "method.order"),
+            ("\"eq36\"", "\"eq99\"", "method.speed_law"),
+            ("points = 50", "points = 50\npolish = 0", "method.polish"),
+        ];
+        for (from, to, key) in cases {
+            assert_eq!(key_of(&GOOD.replace(from, to)), key, "{to}");
+        }
+        assert!(key_of("[body]\ninertia = 3\n").starts_with("body"));
+        assert!(key_of("not toml").starts_with("spec"));
+    }
+}
