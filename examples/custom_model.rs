@@ -5,7 +5,7 @@
 //! Run with `cargo run --example custom_model`.
 use idvd::core::speed_law::Eq36;
 use idvd::core::trajectory::{linspace, sample};
-use idvd::core::{InverseDynamics, Jet, Scalar, SpeedLaw};
+use idvd::core::{CoreError, InverseDynamics, Jet, Scalar, SpeedLaw};
 use idvd::translation::{match_boundary, EndPoint};
 use nalgebra::{Vector2, Vector4};
 
@@ -28,10 +28,10 @@ impl<T: Scalar> InverseDynamics<T> for DraggedRover {
     fn control_names(&self) -> Vec<String> {
         ["Fx", "Fy"].map(String::from).to_vec()
     }
-    fn inverse_dynamics(&self, y: &Jet<Vector2<T>>) -> (Vector4<T>, Vector2<T>) {
+    fn inverse_dynamics(&self, y: &Jet<Vector2<T>>) -> Result<(Vector4<T>, Vector2<T>), CoreError> {
         let (r, v, a) = (y.d[0], y.d[1], y.d[2]);
         let f = a * T::cst(self.mass) + v * T::cst(self.drag);
-        (Vector4::new(r[0], r[1], v[0], v[1]), f)
+        Ok((Vector4::new(r[0], r[1], v[0], v[1]), f))
     }
 }
 

@@ -26,7 +26,7 @@
 //! // torque at mid-slew from inverse dynamics
 //! let body = RigidBody::principal([1.0, 1.0, 1.0]).unwrap();
 //! let y = virtual_to_time(&curve.jet(0.5, 2), Eq36.lambda(&p, 0.5));
-//! let (_state, torque) = body.inverse_dynamics(&y);
+//! let (_state, torque) = body.inverse_dynamics(&y).unwrap();
 //! assert!(torque.iter().all(|t| t.is_finite()));
 //! println!("t_f = {:.4} s", Eq36.final_time(&p));
 //! ```

@@ -1,7 +1,7 @@
 //! Rigid-body attitude dynamics (Eqs. 1-3) and their inverse (Eqs. 22-23 corrected).
 use crate::quaternion::{cross, dot3};
 use crate::{AttitudeError, Quat};
-use flatness_core::{Components, InverseDynamics, Jet, Scalar};
+use flatness_core::{Components, CoreError, InverseDynamics, Jet, Scalar};
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
@@ -173,17 +173,20 @@ impl<T: Scalar> InverseDynamics<T> for RigidBody {
     fn control_names(&self) -> Vec<String> {
         ["Tx", "Ty", "Tz"].map(String::from).to_vec()
     }
-    fn inverse_dynamics(&self, y: &Jet<Quat<T>>) -> (AttitudeState<T>, Vector3<T>) {
+    fn inverse_dynamics(
+        &self,
+        y: &Jet<Quat<T>>,
+    ) -> Result<(AttitudeState<T>, Vector3<T>), CoreError> {
         let r = body_rates(y);
         let t = self.torque(r.omega, r.alpha);
-        (
+        Ok((
             AttitudeState {
                 q: y.d[0],
                 omega: r.omega,
                 alpha: r.alpha,
             },
             Vector3::new(t[0], t[1], t[2]),
-        )
+        ))
     }
 }
 

@@ -174,7 +174,7 @@ fn inverse_dynamics_round_trip_by_forward_integration() {
         let torque_at = |t: f64| {
             let tau = tau_of(t);
             let y = virtual_to_time(&curve.jet(tau, 2), Eq20.lambda(&p, tau));
-            let (_, u) = body.inverse_dynamics(&y);
+            let (_, u) = body.inverse_dynamics(&y).unwrap();
             [u[0], u[1], u[2]]
         };
         let y0 = virtual_to_time(&curve.jet(0.0, 2), Eq20.lambda(&p, 0.0));

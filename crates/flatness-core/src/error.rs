@@ -27,6 +27,9 @@ pub enum CoreError {
     /// is positive but too large or too small for floating point).
     #[error("the speed law's final time t_f = {0:e} is not a finite positive number")]
     FinalTime(f64),
+    /// The inverse dynamics (or another map) is singular at this point.
+    #[error("singular point: {0}")]
+    Singular(String),
     /// A parameter vector has the wrong length.
     #[error("expected {expected} parameters, got {got}")]
     ParameterCount {

@@ -1,5 +1,5 @@
 //! Inverse dynamics: from the time derivatives of a flat output to states and controls.
-use crate::{FlatValue, Jet, Scalar};
+use crate::{CoreError, FlatValue, Jet, Scalar};
 
 /// A differentially flat model: states and controls as functions of the flat output
 /// and its time derivatives (Eq. 6 for attitude: `omega = f1(q, q_t)`, `T = f2(q, q_t, q_tt)`).
@@ -16,8 +16,13 @@ pub trait InverseDynamics<T: Scalar> {
     fn state_names(&self) -> Vec<String>;
     /// Names of the control components.
     fn control_names(&self) -> Vec<String>;
-    /// States and controls from the time-domain jet `y, y_t, y_tt, ...`.
-    fn inverse_dynamics(&self, y: &Jet<Self::Flat>) -> (Self::State, Self::Control);
+    /// States and controls from the time-domain jet `y, y_t, y_tt, ...`, or
+    /// [`CoreError::Singular`] where the inversion does not exist (a quadrotor at zero
+    /// thrust, say).
+    fn inverse_dynamics(
+        &self,
+        y: &Jet<Self::Flat>,
+    ) -> Result<(Self::State, Self::Control), CoreError>;
 }
 
 /// Something that flattens to real components (for sampled trajectories and CSV output).

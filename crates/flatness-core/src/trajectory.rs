@@ -145,7 +145,7 @@ where
         let lam = law.lambda(params, tau);
         let y = curve.eval(tau, order)?;
         let yt = virtual_to_time(&y, lam);
-        let (x, u) = model.inverse_dynamics(&yt);
+        let (x, u) = model.inverse_dynamics(&yt)?;
         let mut xs = Vec::new();
         x.write(&mut xs);
         let mut us = Vec::new();

@@ -16,7 +16,7 @@
 //! let curve = match_boundary(&start, &end, &Eq36.taylor(&p, 0.0, 2), &Eq36.taylor(&p, 1.0, 2)).unwrap();
 //! let cw = ClohessyWiltshire { mean_motion: 0.0011 };
 //! let y = virtual_to_time(&curve.jet(0.5, 2), Eq36.lambda(&p, 0.5));
-//! let (_x, u): (_, Vector3<f64>) = cw.inverse_dynamics(&y);
+//! let (_x, u): (_, Vector3<f64>) = cw.inverse_dynamics(&y).unwrap();
 //! assert!(u.norm().is_finite());
 //! ```
 #![warn(missing_docs)]
@@ -195,8 +195,11 @@ impl<T: Scalar> InverseDynamics<T> for PointMass {
     fn control_names(&self) -> Vec<String> {
         names(&["Fx", "Fy", "Fz"])
     }
-    fn inverse_dynamics(&self, y: &Jet<Vector3<T>>) -> (Self::State, Vector3<T>) {
-        ((y.d[0], y.d[1]), y.d[2] * T::cst(self.mass))
+    fn inverse_dynamics(
+        &self,
+        y: &Jet<Vector3<T>>,
+    ) -> Result<(Self::State, Vector3<T>), CoreError> {
+        Ok(((y.d[0], y.d[1]), y.d[2] * T::cst(self.mass)))
     }
 }
 
@@ -213,7 +216,10 @@ impl<T: Scalar> InverseDynamics<T> for ClohessyWiltshire {
     fn control_names(&self) -> Vec<String> {
         names(&["ux", "uy", "uz"])
     }
-    fn inverse_dynamics(&self, y: &Jet<Vector3<T>>) -> (Self::State, Vector3<T>) {
+    fn inverse_dynamics(
+        &self,
+        y: &Jet<Vector3<T>>,
+    ) -> Result<(Self::State, Vector3<T>), CoreError> {
         let n = T::cst(self.mean_motion);
         let (r, v, a) = (y.d[0], y.d[1], y.d[2]);
         let u = Vector3::new(
@@ -221,7 +227,7 @@ impl<T: Scalar> InverseDynamics<T> for ClohessyWiltshire {
             a[1] + T::cst(2.0) * n * v[0],
             a[2] + n * n * r[2],
         );
-        ((r, v), u)
+        Ok(((r, v), u))
     }
 }
 
@@ -291,8 +297,9 @@ mod tests {
         };
         let u_at = |t: f64| {
             let tau = tau_of(t);
-            let (_, u) =
-                cw.inverse_dynamics(&virtual_to_time(&curve.jet(tau, 2), Eq36.lambda(&p, tau)));
+            let (_, u) = cw
+                .inverse_dynamics(&virtual_to_time(&curve.jet(tau, 2), Eq36.lambda(&p, tau)))
+                .unwrap();
             [u[0], u[1], u[2]]
         };
         let x0: Vec<f64> = start.derivatives[0]
