@@ -16,10 +16,11 @@
 static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use idvd::attitude::slew::{solve, starts, Feasibility, Layout, QpBackend, SlewNlp, SlewSettings};
+use idvd::attitude::slew::{solve, Feasibility, QpBackend, SlewProblem, SlewSettings};
 use idvd::core::trajectory::linspace;
-use idvd::core::SpeedLawKind;
+use idvd::core::{FlatProblem, SpeedLawKind};
 use idvd::paper::PAPER;
+use idvd::solvers::idvd::{starts, HandWritten, IdvdNlp, Layout, Objective};
 use idvd::solvers::Nlp;
 use nalgebra::DMatrix;
 
@@ -27,10 +28,12 @@ fn jacobian(c: &mut Criterion) {
     let m = PAPER[0].maneuver();
     let mut g = c.benchmark_group("jacobian");
     for order in [5usize, 7] {
-        let layout = Layout::new(order, SpeedLawKind::Eq20, &[]).unwrap();
-        let x = starts(&m, &layout, 1, 1, false).unwrap()[0].clone();
+        let problem = SlewProblem::new(&m, order).unwrap();
+        let layout = Layout::new(problem.boundary_len(), SpeedLawKind::Eq20, &[]).unwrap();
+        let x = starts(&problem, &layout, 1, 1, false).unwrap()[0].clone();
+        let hand = HandWritten(&problem);
         for n in [25usize, 100] {
-            let mut nlp = SlewNlp::new(&m, &layout, linspace(n));
+            let mut nlp = IdvdNlp::new(&hand, &layout, Objective::Time, linspace(n));
             let d = nlp.dims();
             let rows: Vec<usize> = (0..6 * n).collect();
             let mut je = DMatrix::zeros(0, d.n);

@@ -58,6 +58,9 @@ pub enum AttitudeError {
     /// The boundary conditions cannot be met (e.g. speed law not positive at an end).
     #[error("boundary conditions cannot be matched: {0}")]
     Unmatchable(String),
+    /// The generic planner failed (bad settings, or no start produced a result).
+    #[error(transparent)]
+    Plan(#[from] solvers::idvd::PlanError),
     /// A transcription or solver input error.
     #[error(transparent)]
     Solver(#[from] solvers::SolverError),

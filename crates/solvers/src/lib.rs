@@ -43,6 +43,7 @@ pub mod collocation;
 pub mod condensed;
 pub mod error;
 pub mod goldfarb_idnani;
+pub mod idvd;
 pub mod nlp;
 pub mod ocp;
 pub mod pseudospectral;

@@ -4,7 +4,7 @@
 /// Minimum of `f` on `[a, b]` to an absolute `tol` in the argument: `(x, f(x))`. For a
 /// unimodal `f` this is the minimiser; otherwise a local minimum inside the interval (or
 /// an end point when the minimum is there).
-pub fn brent_min(f: impl Fn(f64) -> f64, a: f64, b: f64, tol: f64) -> (f64, f64) {
+pub fn brent_min(mut f: impl FnMut(f64) -> f64, a: f64, b: f64, tol: f64) -> (f64, f64) {
     const CGOLD: f64 = 0.381_966_011_250_105_1;
     let (mut a, mut b) = if a <= b { (a, b) } else { (b, a) };
     let mut x = a + CGOLD * (b - a);
