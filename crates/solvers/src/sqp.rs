@@ -35,6 +35,10 @@ pub enum SqpStatus {
     /// merit function (e.g. active constraints switching between neighbouring points).
     /// Only after a feasible iterate; the best feasible iterate is returned.
     Stalled,
+    /// (IDVD planner) The exchange rounds of the continuous mode reached their limit with the
+    /// continuous constraints still violated by more than their tolerance (the violation is
+    /// reported with the result).
+    RoundLimit,
     /// The QP subproblem failed.
     QpFailure(String),
     /// The problem's functions failed or returned non-finite values.

@@ -20,7 +20,7 @@ mod tangent;
 mod verify;
 pub use jacobian::SlewTangent;
 pub use model::{SlewCurves, SlewProblem};
-pub use solvers::idvd::{Feasibility, QpBackend};
+pub use solvers::idvd::{Feasibility, Objective, QpBackend};
 pub use verify::{SlewCheck, ATTITUDE_TOL_DEG, BOUND_TOL, RATE_TOL};
 
 use crate::bernstein::cumulative;
@@ -30,7 +30,7 @@ use flatness_core::time_map::virtual_to_time;
 use flatness_core::trajectory::{linspace, sample};
 use flatness_core::{SpeedLaw, SpeedLawKind, Trajectory};
 use serde::{Deserialize, Serialize};
-use solvers::idvd::{plan_with_jacobian, Objective, PlanSettings, MAX_FREE};
+use solvers::idvd::{plan_with_jacobian, PlanSettings, MAX_FREE};
 use solvers::{SqpSettings, SqpStatus};
 
 /// A maneuver: body, torque bounds and boundary attitudes and rates.
@@ -154,6 +154,8 @@ pub struct SlewSettings {
     /// Extra starting points (full decision vectors, e.g. a solution at fewer points),
     /// tried before the generated ones.
     pub warm_starts: Vec<Vec<f64>>,
+    /// What the planner minimises (default: `t_f`).
+    pub objective: Objective,
     /// Threads the independent starts run on (0: the machine's available parallelism): the
     /// calling thread and `threads - 1` persistent helpers, which spin for up to 2 ms after a
     /// solve before they sleep (so that the next solve finds them awake). The result does
@@ -179,6 +181,7 @@ impl Default for SlewSettings {
             polish: 4,
             paper_guess: false,
             warm_starts: vec![],
+            objective: Objective::Time,
             threads: 0,
         }
     }
@@ -275,7 +278,7 @@ impl SlewSettings {
             points: self.points,
             speed_law: self.speed_law,
             feasibility: self.feasibility,
-            objective: Objective::Time,
+            objective: self.objective,
             starts: self.starts,
             seed: self.seed,
             pins,

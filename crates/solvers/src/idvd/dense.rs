@@ -12,6 +12,9 @@ use flatness_core::trajectory::linspace;
 pub(crate) const CONTINUOUS_TOL: f64 = 1e-7;
 /// Maxima within this slack of the bound get a moving-maximum row.
 const NEAR_ACTIVE: f64 = 1e-3;
+/// Grid maxima of a control within this fraction of its largest grid value are refined to
+/// the continuous maximum.
+const REFINE_NEAR: f64 = 1e-4;
 /// Fewest intervals of the dense grid of the continuous check (its spacing in `tau` at most
 /// 1/240, what `dense_factor = 10` gives at 25 evaluation points).
 const MIN_DENSE_INTERVALS: usize = 240;
@@ -86,14 +89,46 @@ pub(crate) fn dense_check<M: FlatProblem>(
     let mut u = vec![0.0; nc];
     let mut s = vec![0.0; ns];
     let mut viol = Vec::with_capacity(grid.taus.len());
+    // |u_i| on the grid, control-major
+    let mut abs_u = vec![Vec::with_capacity(grid.taus.len()); nc];
     for (&tau, p) in grid.taus.iter().zip(&grid.points) {
         profile
             .slacks_and_controls_at(p, tau, &mut s, &mut u)
             .map_err(PlanError::Model)?;
-        for (m, v) in max_abs.iter_mut().zip(&u) {
-            *m = m.max(v.abs());
+        for (k, v) in u.iter().enumerate() {
+            max_abs[k] = max_abs[k].max(v.abs());
+            abs_u[k].push(v.abs());
         }
         viol.push(s.iter().map(|v| -v).fold(f64::NEG_INFINITY, f64::max));
+    }
+    // the continuous maximum of each |u_i|: its grid maxima near the largest, refined
+    let mut uu = vec![0.0; nc];
+    for (k, a) in abs_u.iter().enumerate() {
+        let top = max_abs[k];
+        let n = a.len();
+        for j in 0..n {
+            let local = (j == 0 || a[j] >= a[j - 1]) && (j + 1 == n || a[j] >= a[j + 1]);
+            if !local || a[j] < top * (1.0 - REFINE_NEAR) {
+                continue;
+            }
+            let (lo, hi) = (
+                grid.taus[j.saturating_sub(1)],
+                grid.taus[(j + 1).min(n - 1)],
+            );
+            let (_, v) = brent_min(
+                |t| {
+                    let p = model.point(t);
+                    match profile.controls_at(&p, t, &mut uu) {
+                        Ok(()) => -uu[k].abs(),
+                        Err(_) => f64::NEG_INFINITY,
+                    }
+                },
+                lo,
+                hi,
+                1e-11,
+            );
+            max_abs[k] = max_abs[k].max(-v);
+        }
     }
     let mut worst = viol.iter().copied().fold(0.0, f64::max);
     let violation_at = |tau: f64| {
@@ -118,8 +153,8 @@ pub(crate) fn dense_check<M: FlatProblem>(
 /// One exchange step of the continuous mode at `x`: every near-active continuous maximum of
 /// a series not yet inside a moving row of its series gets one over +-1 row width (which
 /// then tracks the maximum as the solution moves); where rows exist but a maximum still
-/// violates, it joins `taus` as a fixed point. Returns whether anything was added (`false`:
-/// within [`CONTINUOUS_TOL`] on the refined dense grid).
+/// violates (or `allow_rows` is false), it joins `taus` as a fixed point. Returns whether
+/// anything was added (`false`: within [`CONTINUOUS_TOL`] on the refined dense grid).
 pub(crate) fn exchange<M: FlatProblem>(
     model: &M,
     layout: &Layout,
@@ -127,6 +162,7 @@ pub(crate) fn exchange<M: FlatProblem>(
     grid: &DenseGrid<M::Point>,
     taus: &mut Vec<f64>,
     rows: &mut Vec<MovingRow>,
+    allow_rows: bool,
 ) -> Result<bool, PlanError> {
     let profile = Profile::new(model, layout, &layout.full(x)).map_err(PlanError::Model)?;
     let ns = model.n_series();
@@ -152,7 +188,7 @@ pub(crate) fn exchange<M: FlatProblem>(
         let covered = rows
             .iter()
             .any(|b| b.series == series && b.a <= t && t <= b.b);
-        if v > -NEAR_ACTIVE && !covered {
+        if allow_rows && v > -NEAR_ACTIVE && !covered {
             rows.push(MovingRow {
                 a: (t - grid.spacing).max(0.0),
                 b: (t + grid.spacing).min(1.0),

@@ -1,6 +1,6 @@
 //! The multi-start staging of the planner: exploration on a coarse grid, polish, the fine
 //! solves on the evaluation points, and the exchange rounds of the continuous mode.
-use super::dense::{dense_check, exchange, DenseCheck, DenseGrid};
+use super::dense::{dense_check, exchange, DenseCheck, DenseGrid, CONTINUOUS_TOL};
 use super::layout::Layout;
 use super::nlp::{Derivatives, Duals, HandWritten, IdvdNlp, MovingRow, Profile, MAX_FREE};
 use super::parallel::{par_map, pipelined};
@@ -14,8 +14,9 @@ use std::sync::OnceLock;
 
 /// Evaluation points of the exploration stage.
 const EXPLORE_POINTS: usize = 25;
-/// Exchange rounds of the continuous mode.
-const MAX_ROUNDS: usize = 12;
+/// Exchange rounds of the continuous mode (with fixed points only, the exchange converges
+/// linearly, about 4x per round).
+const MAX_ROUNDS: usize = 30;
 /// Optimality tolerance of the coarse polish.
 const COARSE_TOL: f64 = 1e-6;
 /// Iteration limit of the coarse polish.
@@ -215,7 +216,14 @@ fn run<D: Derivatives>(d: &D, s: &PlanSettings) -> Result<Plan, PlanError> {
             model.boundary_len()
         )));
     }
-    let mut taus = linspace(s.points);
+    // (in the continuous mode the evaluation points only discretise the bounds that the
+    // dense check and the moving rows enforce everywhere: never fewer than the exploration
+    // grid, where fewer leave the fine problem nearly unbounded between them)
+    let mut taus = linspace(if s.feasibility == Feasibility::Continuous {
+        s.points.max(EXPLORE_POINTS)
+    } else {
+        s.points
+    });
     let mut start_points: Vec<Vec<f64>> = Vec::new();
     for w in &s.warm_starts {
         if w.iter().any(|v| !v.is_finite()) {
@@ -369,6 +377,7 @@ fn run<D: Derivatives>(d: &D, s: &PlanSettings) -> Result<Plan, PlanError> {
                 grid(),
                 &mut none,
                 &mut rows,
+                true,
             )?;
         }
         let kept: Vec<(usize, Run)> = keep.iter().map(|&j| polished[j].clone()).collect();
@@ -399,15 +408,41 @@ fn run<D: Derivatives>(d: &D, s: &PlanSettings) -> Result<Plan, PlanError> {
     let ((best_start, mut run), mut checked) = best.ok_or(PlanError::NoStart)?;
     let mut refinements = 0;
     if s.feasibility == Feasibility::Continuous {
+        let mut allow_rows = true;
         for _ in 0..MAX_ROUNDS {
-            if !exchange(model, &layout, &run.x, grid(), &mut taus, &mut rows)? {
+            if !exchange(
+                model,
+                &layout,
+                &run.x,
+                grid(),
+                &mut taus,
+                &mut rows,
+                allow_rows,
+            )? {
                 break;
             }
             refinements += 1;
             checked = None;
             // warm start: the previous solution and its quasi-Newton Hessian
-            let next = ctx.run(&taus, &rows, &run.x.clone(), Some(&run.hessian), &s.sqp);
+            let mut next = ctx.run(&taus, &rows, &run.x.clone(), Some(&run.hessian), &s.sqp);
             iterations += next.iterations;
+            if !next.status.is_converged() && !rows.is_empty() {
+                // A moving row is smooth only while its maximiser is unique; where the SQP
+                // cannot converge with the rows (a saturated arc, say), their maximisers at
+                // the previous solution become fixed points, and the rounds go on with fixed
+                // points only.
+                let profile = Profile::new(model, &layout, &layout.full(&run.x))?;
+                for b in rows.drain(..) {
+                    let t = profile.min_slack(&b).0;
+                    if !taus.iter().any(|&x| (x - t).abs() < 1e-12) {
+                        taus.push(t);
+                    }
+                }
+                taus.sort_by(|a, b| a.total_cmp(b));
+                allow_rows = false;
+                next = ctx.run(&taus, &[], &run.x.clone(), Some(&run.hessian), &s.sqp);
+                iterations += next.iterations;
+            }
             run = next;
         }
     }
@@ -438,8 +473,18 @@ fn run<D: Derivatives>(d: &D, s: &PlanSettings) -> Result<Plan, PlanError> {
     };
     let tf = layout.law().final_time(layout.law_params(&full));
     let decision = layout.to_user(&full);
+    // converged only where the bounds are met as asked: in the continuous mode, on the dense
+    // check
+    let status = if s.feasibility == Feasibility::Continuous
+        && violation > CONTINUOUS_TOL
+        && run.status.is_converged()
+    {
+        SqpStatus::RoundLimit
+    } else {
+        run.status
+    };
     Ok(Plan {
-        status: run.status,
+        status,
         tf,
         objective: run.f,
         decision,
