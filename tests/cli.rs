@@ -244,3 +244,89 @@ fn bad_pseudospectral_keys_exit_2() {
         assert!(String::from_utf8_lossy(&out.stderr).contains(key), "{bad}");
     }
 }
+
+#[test]
+fn translation_specs_solve_and_report_forces() {
+    let (csv, json) = (tmp("tr.csv"), tmp("tr.json"));
+    let out = idvd()
+        .args([
+            "solve",
+            "examples/cw_keep_out.toml",
+            "--csv",
+            csv.to_str().unwrap(),
+            "--json",
+            json.to_str().unwrap(),
+            "--samples",
+            "801",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    for key in [
+        "tf",
+        "status",
+        "converged",
+        "iterations",
+        "solve_time_s",
+        "solve_times_s",
+        "decision",
+        "max_abs_force_nodes",
+        "max_abs_force_dense",
+        "max_force_norm_dense",
+        "min_keep_out_distance",
+        "verification",
+    ] {
+        assert!(s.get(key).is_some(), "missing {key}");
+    }
+    assert!(s.get("max_abs_torque_dense").is_none());
+    assert_eq!(s["verified"], true);
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "t,tau,lambda,x,y,z,vx,vy,vz,ax,ay,az,Fx,Fy,Fz"
+    );
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), 801);
+    // the force within its bounds and the path outside the sphere on every sample
+    for r in &rows {
+        assert!(
+            r[12..15].iter().all(|f| f.abs() <= 0.1 * (1.0 + 1e-6)),
+            "{r:?}"
+        );
+        let d = (r[3] * r[3] + r[4] * r[4] + r[5] * r[5]).sqrt();
+        assert!(d >= 2.0 * (1.0 - 1e-6), "{d}");
+    }
+    let last = rows.last().unwrap();
+    assert!((last[0] - s["tf"].as_f64().unwrap()).abs() < 1e-9);
+    assert!((last[4] - 10.0).abs() < 1e-9 && last[3].abs() < 1e-9);
+    // bad translation keys name the key
+    let spec = tmp("tr_bad.toml");
+    let good = std::fs::read_to_string("examples/cw_keep_out.toml").unwrap();
+    for (from, to, key) in [
+        ("mass = 100.0", "mass = -1.0", "vehicle.mass"),
+        ("kind = \"cw\"", "kind = \"kepler\"", "dynamics.kind"),
+        ("mean_motion = 0.0010618", "", "dynamics.mean_motion"),
+        ("radius = 2.0", "radius = 20.0", "boundary.r0"),
+        ("r0 = [0.0, -10.0, 0.0]", "r0 = [0.0, -10.0]", "boundary.r0"),
+        ("order = 7", "order = 7\nnodes = 20", "method.nodes"),
+        ("[keep_out]", "[keep_out]\nheight = 1", "keep_out.height"),
+    ] {
+        std::fs::write(&spec, good.replace(from, to)).unwrap();
+        let out = idvd()
+            .args(["solve", spec.to_str().unwrap()])
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "{to}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(key), "{to}: {err}");
+    }
+}

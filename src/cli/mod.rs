@@ -180,15 +180,21 @@ fn solve_cmd(
     outputs.write_text("--json", &text)?;
     outputs.commit()?;
     if !quiet {
+        let (what, nodes, dense) = match (s.max_abs_torque_nodes, s.max_abs_force_nodes) {
+            (Some(n), _) => ("T", n, s.max_abs_torque_dense.unwrap_or(n)),
+            (None, Some(n)) => ("F", n, s.max_abs_force_dense.unwrap_or(n)),
+            _ => ("u", [f64::NAN; 3], [f64::NAN; 3]),
+        };
+        let round = |v: [f64; 3]| v.map(|x| (x * 1e4).round() / 1e4);
         println!(
-            "{} t_f = {:.4} s  status {}  time {:.3} ms (median of {})  max|T| nodes {}  dense {}",
+            "{} t_f = {:.4} s  status {}  time {:.3} ms (median of {})  max|{what}| nodes {}  dense {}",
             s.method,
             s.tf,
             s.status,
             s.solve_time_s * 1e3,
             s.solve_times_s.len(),
-            short_list(&s.max_abs_torque_nodes.map(|v| (v * 1e4).round() / 1e4)),
-            short_list(&s.max_abs_torque_dense.map(|v| (v * 1e4).round() / 1e4)),
+            short_list(&round(nodes)),
+            short_list(&round(dense)),
         );
     }
     if !s.converged {

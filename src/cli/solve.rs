@@ -1,6 +1,6 @@
 //! `idvd solve`: run a spec's method, check the result, and report it as a JSON summary
 //! and a trajectory table.
-use super::spec::{AttitudeMethod, AttitudeSpec, ReferenceStart, Spec};
+use super::spec::{AttitudeMethod, AttitudeSpec, ReferenceStart, Spec, TranslationSpec};
 use super::CliError;
 use attitude::slew::{solve, Maneuver, SlewCheck, SlewSettings, SlewSolution};
 use attitude::time_optimal::{self, Guess, ReferenceSettings, ReferenceSolution, Verification};
@@ -10,6 +10,7 @@ use serde::Serialize;
 use solvers::Iteration;
 use std::io::Write;
 use std::time::Instant;
+use translation::{TransferCheck, TransferSolution};
 
 /// Largest `--samples`: a row of the attitude CSV takes about 400 bytes, so this is a file
 /// of about 400 MB.
@@ -45,6 +46,8 @@ pub enum Check {
     Slew(SlewCheck),
     /// Pseudospectral: overshoot of the Lagrange controls and flights of both interpolants.
     Reference(Verification),
+    /// Translation: forward integration, the force bounds and the keep-out sphere on samples.
+    Transfer(TransferCheck),
 }
 
 /// The JSON summary of `idvd solve`.
@@ -84,11 +87,26 @@ pub struct Summary {
     pub solve_time_s: f64,
     /// Every run's time.
     pub solve_times_s: Vec<f64>,
-    /// Largest `|T_i|` at the evaluation points (pseudospectral: the nodes).
-    pub max_abs_torque_nodes: [f64; 3],
-    /// Largest `|T_i|` of the continuous torque (dense grid refined at its maxima;
-    /// pseudospectral: the Lagrange polynomial on a dense grid).
-    pub max_abs_torque_dense: [f64; 3],
+    /// Attitude: largest `|T_i|` at the evaluation points (pseudospectral: the nodes), N m.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_abs_torque_nodes: Option<[f64; 3]>,
+    /// Attitude: largest `|T_i|` of the continuous torque (dense grid refined at its maxima;
+    /// pseudospectral: the Lagrange polynomial on a dense grid), N m.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_abs_torque_dense: Option<[f64; 3]>,
+    /// Translation: largest `|F_i|` at the evaluation points, N.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_abs_force_nodes: Option<[f64; 3]>,
+    /// Translation: largest `|F_i|` of the continuous force, N.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_abs_force_dense: Option<[f64; 3]>,
+    /// Translation: largest `|F|` on 4001 samples and the evaluation points, N.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_force_norm_dense: Option<f64>,
+    /// Translation: smallest distance from the keep-out centre on the samples, m (absent
+    /// without a keep-out sphere).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub min_keep_out_distance: Option<f64>,
     /// Largest relative excess of the continuous torque over its bounds (0 within).
     pub dense_violation: f64,
     /// Full decision vector `[start derivs, end derivs, speed-law params]`.
@@ -138,6 +156,7 @@ enum Rows {
     Slew(Box<SlewSolution>),
     Eigenaxis(Box<EigenaxisSlew>, usize),
     Reference(Box<ReferenceSolution>),
+    Transfer(Box<TransferSolution>),
 }
 
 /// A solved spec: the summary and the trajectory to tabulate.
@@ -160,6 +179,7 @@ impl Outcome {
                 Rows::Slew(s) => s.trajectory(None).map_err(failed),
                 Rows::Eigenaxis(e, points) => Ok(e.sample(*points)),
                 Rows::Reference(r) => Ok(node_table(r)),
+                Rows::Transfer(t) => Ok(t.trajectory(None)),
             },
         }
     }
@@ -171,6 +191,7 @@ impl Outcome {
             Rows::Slew(s) => s.trajectory_at(taus).map_err(failed),
             Rows::Eigenaxis(e, _) => Ok(e.trajectory_at(taus)),
             Rows::Reference(r) => Ok(reference_at(r, taus)),
+            Rows::Transfer(t) => Ok(t.trajectory_at(taus)),
         }
     }
 
@@ -251,6 +272,7 @@ fn timed<R, E>(repeat: usize, mut f: impl FnMut() -> Result<R, E>) -> Result<(R,
 pub fn run(spec: &Spec, opts: &SolveOptions) -> Result<Outcome, CliError> {
     match spec {
         Spec::Attitude(a) => run_attitude(a, opts),
+        Spec::Translation(t) => run_translation(t, opts),
     }
 }
 
@@ -296,8 +318,12 @@ fn run_attitude(spec: &AttitudeSpec, opts: &SolveOptions) -> Result<Outcome, Cli
                     refinements: 0,
                     solve_time_s: median(&times),
                     solve_times_s: times,
-                    max_abs_torque_nodes: mx(&nodes),
-                    max_abs_torque_dense: mx(&dense),
+                    max_abs_torque_nodes: Some(mx(&nodes)),
+                    max_abs_torque_dense: Some(mx(&dense)),
+                    max_abs_force_nodes: None,
+                    max_abs_force_dense: None,
+                    max_force_norm_dense: None,
+                    min_keep_out_distance: None,
                     dense_violation: check.bound_violation,
                     decision: vec![slew.angle, slew.accel],
                     evaluation_points: *points,
@@ -315,6 +341,57 @@ fn run_attitude(spec: &AttitudeSpec, opts: &SolveOptions) -> Result<Outcome, Cli
             pseudospectral(m, settings, start, opts)
         }
     }
+}
+
+/// A translation spec: the IDVD transfer and its check.
+fn run_translation(spec: &TranslationSpec, opts: &SolveOptions) -> Result<Outcome, CliError> {
+    let settings = &spec.settings;
+    let (sol, times) =
+        timed(opts.repeat, || translation::solve(&spec.transfer, settings)).map_err(failed)?;
+    let check = sol.verify().map_err(failed)?;
+    let solver_converged = sol.status.is_converged();
+    let status = match (solver_converged, check.passed) {
+        (true, true) => "Converged".to_string(),
+        (true, false) => "Unverified".to_string(),
+        _ => format!("{:?}", sol.status),
+    };
+    let p = &settings.plan;
+    Ok(Outcome {
+        summary: Summary {
+            method: "idvd".into(),
+            order: Some(settings.order),
+            points: Some(p.points),
+            speed_law: Some(p.speed_law.name().into()),
+            feasibility: Some(format!("{:?}", p.feasibility).to_lowercase()),
+            tf: sol.tf,
+            status,
+            solver_status: format!("{:?}", sol.status),
+            converged: solver_converged && check.passed,
+            verified: check.passed,
+            iterations: sol.iterations,
+            starts: sol.starts,
+            best_start: sol.best_start,
+            refinements: sol.refinements,
+            solve_time_s: median(&times),
+            solve_times_s: times,
+            max_abs_torque_nodes: None,
+            max_abs_torque_dense: None,
+            max_abs_force_nodes: Some(sol.max_abs_force_nodes),
+            max_abs_force_dense: Some(sol.max_abs_force_dense),
+            max_force_norm_dense: Some(check.max_force_norm),
+            min_keep_out_distance: check.min_keep_out_distance,
+            dense_violation: sol.dense_violation,
+            decision: sol.decision.clone(),
+            evaluation_points: sol.taus.len(),
+            nodes: None,
+            collocation: None,
+            start: None,
+            warm_start_tf: None,
+            warm_start_time_s: None,
+            verification: Check::Transfer(check),
+        },
+        rows: Rows::Transfer(Box::new(sol)),
+    })
 }
 
 /// The summary of an IDVD solve.
@@ -347,8 +424,12 @@ fn idvd_summary(
         refinements: sol.refinements,
         solve_time_s: median(&times),
         solve_times_s: times,
-        max_abs_torque_nodes: sol.max_abs_torque_nodes,
-        max_abs_torque_dense: sol.max_abs_torque_dense,
+        max_abs_torque_nodes: Some(sol.max_abs_torque_nodes),
+        max_abs_torque_dense: Some(sol.max_abs_torque_dense),
+        max_abs_force_nodes: None,
+        max_abs_force_dense: None,
+        max_force_norm_dense: None,
+        min_keep_out_distance: None,
         dense_violation: sol.dense_violation,
         decision: sol.decision.clone(),
         evaluation_points: sol.taus.len(),
@@ -494,8 +575,12 @@ fn pseudospectral(
             refinements: 0,
             solve_time_s: median(&times),
             solve_times_s: times,
-            max_abs_torque_nodes: nodes_max,
-            max_abs_torque_dense: dense_max,
+            max_abs_torque_nodes: Some(nodes_max),
+            max_abs_torque_dense: Some(dense_max),
+            max_abs_force_nodes: None,
+            max_abs_force_dense: None,
+            max_force_norm_dense: None,
+            min_keep_out_distance: None,
             dense_violation: v.lagrange_overshoot.max(0.0),
             decision: vec![sol.tf],
             evaluation_points: sol.trajectory.node_t.len(),

@@ -6,6 +6,8 @@ use attitude::slew::{Feasibility, Maneuver, Pin, SlewSettings, MAX_ORDER};
 use attitude::time_optimal::ReferenceSettings;
 use attitude::{AttitudeError, RigidBody, TorqueBounds};
 use flatness_core::SpeedLawKind;
+use solvers::idvd::{Objective, PlanSettings};
+use translation::{Dynamics, KeepOut, Transfer, TransferProblem, TransferSettings};
 
 /// Largest number of evaluation points (`method.points`).
 pub const MAX_POINTS: usize = 10_000;
@@ -32,7 +34,18 @@ pub const MAX_RATE: f64 = 1e3;
 #[derive(Debug, Clone, PartialEq)]
 pub enum Spec {
     /// `model = "attitude"` (the default): a rigid-body slew.
-    Attitude(AttitudeSpec),
+    Attitude(Box<AttitudeSpec>),
+    /// `model = "translation"`: a point-mass transfer.
+    Translation(Box<TranslationSpec>),
+}
+
+/// A translation spec: `[vehicle]`, `[dynamics]`, `[boundary]`, `[keep_out]`, `[method]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TranslationSpec {
+    /// The transfer.
+    pub transfer: Transfer,
+    /// The planner settings.
+    pub settings: TransferSettings,
 }
 
 /// An attitude spec: `[body]`, `[boundary]`, `[method]`.
@@ -67,7 +80,7 @@ pub enum AttitudeMethod {
 #[derive(Debug, Clone, PartialEq)]
 pub enum ReferenceStart {
     /// The IDVD solution of the spec's IDVD keys.
-    Idvd(SlewSettings),
+    Idvd(Box<SlewSettings>),
     /// The eigenaxis slew, perturbed off its symmetric KKT point.
     Eigenaxis,
 }
@@ -83,6 +96,13 @@ impl ReferenceStart {
 }
 
 const ROOT_KEYS: &[&str] = &["model", "body", "boundary", "method"];
+const TRANSLATION_ROOT_KEYS: &[&str] = &[
+    "model", "vehicle", "dynamics", "boundary", "keep_out", "method",
+];
+const VEHICLE_KEYS: &[&str] = &["mass", "force_max", "force_norm_max"];
+const DYNAMICS_KEYS: &[&str] = &["kind", "mean_motion"];
+const TRANSLATION_BOUNDARY_KEYS: &[&str] = &["r0", "v0", "rf", "vf", "a0", "af"];
+const KEEP_OUT_KEYS: &[&str] = &["center", "radius"];
 const BODY_KEYS: &[&str] = &["inertia", "torque_max", "torque_min"];
 const BOUNDARY_KEYS: &[&str] = &["q0", "qf", "w0", "wf"];
 /// The keys of the IDVD planner (also the warm start of the pseudospectral solve).
@@ -95,6 +115,9 @@ const IDVD_KEYS: &[&str] = &[
     "polish",
     "seed",
     "pin",
+    "objective",
+    "tf",
+    "effort_weight",
 ];
 /// The keys of the pseudospectral solve.
 const PS_KEYS: &[&str] = &["nodes", "collocation", "start", "coarse_nodes", "max_iter"];
@@ -104,9 +127,20 @@ impl Spec {
     /// Parse and validate TOML text.
     pub fn parse(text: &str) -> Result<Self, SpecError> {
         let root = parse_toml(text)?;
+        // (the model picks the tables; read it first, whatever else is there)
+        let model = Section::new(
+            "",
+            &root,
+            &root.keys().map(|k| k.as_str()).collect::<Vec<_>>(),
+        )?
+        .choice("model", &["attitude", "translation"])?
+        .unwrap_or("attitude");
+        if model == "translation" {
+            let top = Section::new("", &root, TRANSLATION_ROOT_KEYS)?;
+            return translation_spec(&top).map(|t| Spec::Translation(Box::new(t)));
+        }
         let top = Section::new("", &root, ROOT_KEYS)?;
-        top.choice("model", &["attitude"])?;
-        attitude(&top).map(Spec::Attitude)
+        attitude(&top).map(|a| Spec::Attitude(Box::new(a)))
     }
 }
 
@@ -181,7 +215,7 @@ fn attitude(top: &Section) -> Result<AttitudeSpec, SpecError> {
             }
             let settings = reference_settings(&m)?;
             let start = if start == "idvd" {
-                ReferenceStart::Idvd(slew_settings(&m, &maneuver)?)
+                ReferenceStart::Idvd(Box::new(slew_settings(&m, &maneuver)?))
             } else {
                 ReferenceStart::Eigenaxis
             };
@@ -326,19 +360,25 @@ fn in_range(key: &str, what: &str, lo: f64, hi: f64) -> Result<(), SpecError> {
 
 const DEFAULT_POINTS: usize = 100;
 
-/// The IDVD keys of `[method]`.
-fn slew_settings(m: &Section, man: &Maneuver) -> Result<SlewSettings, SpecError> {
-    let d = SlewSettings::default();
+/// The generic planner's keys of `[method]`, for a model whose curves have the given
+/// order limits.
+struct PlannerKeys {
+    order: usize,
+    plan: PlanSettings,
+}
+
+fn planner_keys(m: &Section, max_order: usize) -> Result<PlannerKeys, SpecError> {
+    let d = PlanSettings::default();
     let speed_law = match m.choice("speed_law", &["eq20", "eq36", "eq20-cone"])? {
         Some(s) => SpeedLawKind::parse(s).ok_or_else(|| err(&m.key("speed_law"), "unknown"))?,
         None => d.speed_law,
     };
     let order = match m.integer("order", i64::MIN, i64::MAX)? {
-        None => d.order,
-        Some(o) if o < 3 || o % 2 == 0 || o > MAX_ORDER as i64 => {
+        None => 5,
+        Some(o) if o < 3 || o % 2 == 0 || o > max_order as i64 => {
             return Err(err(
                 &m.key("order"),
-                format!("must be odd, 3..={MAX_ORDER}, got {o}"),
+                format!("must be odd, 3..={max_order}, got {o}"),
             ))
         }
         Some(o) => o as usize,
@@ -365,17 +405,89 @@ fn slew_settings(m: &Section, man: &Maneuver) -> Result<SlewSettings, SpecError>
         .integer("seed", 0, i64::MAX)?
         .map(|s| s as u64)
         .unwrap_or(d.seed);
-    let pins = pins(m, order, man)?;
-    Ok(SlewSettings {
+    let objective = match m.choice("objective", &["time", "effort", "time-effort"])? {
+        None | Some("time") => {
+            for k in ["tf", "effort_weight"] {
+                if m.has(k) {
+                    return Err(err(
+                        &m.key(k),
+                        "applies only to objective = \"effort\" (tf) or \"time-effort\" (effort_weight)",
+                    ));
+                }
+            }
+            Objective::Time
+        }
+        Some("effort") => {
+            if m.has("effort_weight") {
+                return Err(err(
+                    &m.key("effort_weight"),
+                    "applies only to objective = \"time-effort\"",
+                ));
+            }
+            let tf = m.number("tf")?.ok_or_else(|| {
+                err(
+                    &m.key("tf"),
+                    "missing: objective = \"effort\" minimises the effort at this fixed t_f (s)",
+                )
+            })?;
+            if !(tf > 0.0 && tf <= 1e7) {
+                return Err(err(
+                    &m.key("tf"),
+                    format!("must be in (0, 1e7] s, got {}", short(tf)),
+                ));
+            }
+            Objective::Effort { tf }
+        }
+        Some(_) => {
+            if m.has("tf") {
+                return Err(err(&m.key("tf"), "applies only to objective = \"effort\""));
+            }
+            let w = m.number("effort_weight")?.ok_or_else(|| {
+                err(
+                    &m.key("effort_weight"),
+                    "missing: objective = \"time-effort\" minimises t_f + effort_weight * effort",
+                )
+            })?;
+            if !(0.0..=1e12).contains(&w) {
+                return Err(err(
+                    &m.key("effort_weight"),
+                    format!("must be in 0..=1e12, got {}", short(w)),
+                ));
+            }
+            Objective::TimeAndEffort { effort_weight: w }
+        }
+    };
+    Ok(PlannerKeys {
         order,
-        points,
-        speed_law,
-        feasibility,
-        starts,
-        polish,
-        seed,
+        plan: PlanSettings {
+            points,
+            speed_law,
+            feasibility,
+            objective,
+            starts,
+            polish,
+            seed,
+            ..d
+        },
+    })
+}
+
+/// The IDVD keys of `[method]`.
+fn slew_settings(m: &Section, man: &Maneuver) -> Result<SlewSettings, SpecError> {
+    let k = planner_keys(m, MAX_ORDER)?;
+    let pins = pins(m, k.order, man)?;
+    let p = k.plan;
+    Ok(SlewSettings {
+        order: k.order,
+        points: p.points,
+        speed_law: p.speed_law,
+        feasibility: p.feasibility,
+        starts: p.starts,
+        polish: p.polish,
+        seed: p.seed,
+        objective: p.objective,
         pins,
-        ..d
+        ..SlewSettings::default()
     })
 }
 
@@ -474,6 +586,218 @@ fn reference_settings(m: &Section) -> Result<ReferenceSettings, SpecError> {
     })
 }
 
+/// Range of the translation's magnitudes the numerics are tested on: masses (kg) and force
+/// bounds (N).
+pub const TRANSLATION_MAGNITUDE: (f64, f64) = (1e-9, 1e9);
+/// Largest position and velocity component (m, m/s).
+pub const MAX_STATE: f64 = 1e9;
+/// Range of the transfer's time scale `2 sqrt(d / a) + (|v0| + |vf|) / a`, s.
+pub const TIME_SCALE: (f64, f64) = (1e-4, 1e7);
+/// Largest mean motion, rad/s.
+pub const MAX_MEAN_MOTION: f64 = 1.0;
+
+/// The `model = "translation"` spec.
+fn translation_spec(top: &Section) -> Result<TranslationSpec, SpecError> {
+    let v = top.section_req("vehicle", VEHICLE_KEYS)?;
+    let mass = v.number_req("mass")?;
+    let (lo, hi) = TRANSLATION_MAGNITUDE;
+    if !(lo..=hi).contains(&mass) {
+        return Err(err(
+            &v.key("mass"),
+            format!(
+                "must lie in {}..{} kg, got {}",
+                short(lo),
+                short(hi),
+                short(mass)
+            ),
+        ));
+    }
+    let force_max = v.vector_req::<3>("force_max")?;
+    if force_max.iter().any(|f| !(lo..=hi).contains(f)) {
+        return Err(err(
+            &v.key("force_max"),
+            format!(
+                "each bound must lie in {}..{} N, got {}",
+                short(lo),
+                short(hi),
+                short_list(&force_max)
+            ),
+        ));
+    }
+    let force_norm_max = v.number("force_norm_max")?;
+    if let Some(n) = force_norm_max {
+        if !(lo..=hi).contains(&n) {
+            return Err(err(
+                &v.key("force_norm_max"),
+                format!(
+                    "must lie in {}..{} N, got {}",
+                    short(lo),
+                    short(hi),
+                    short(n)
+                ),
+            ));
+        }
+    }
+    let d = top.section_req("dynamics", DYNAMICS_KEYS)?;
+    let kind = d
+        .choice("kind", &["cw", "double-integrator"])?
+        .ok_or_else(|| {
+            err(
+                &d.key("kind"),
+                "missing (required: \"cw\" or \"double-integrator\")",
+            )
+        })?;
+    let dynamics = if kind == "cw" {
+        let n = d.number("mean_motion")?.ok_or_else(|| {
+            err(
+                &d.key("mean_motion"),
+                "missing: kind = \"cw\" needs the orbit's mean motion (rad/s)",
+            )
+        })?;
+        if !(0.0..=MAX_MEAN_MOTION).contains(&n) {
+            return Err(err(
+                &d.key("mean_motion"),
+                format!(
+                    "must lie in 0..={} rad/s, got {}",
+                    short(MAX_MEAN_MOTION),
+                    short(n)
+                ),
+            ));
+        }
+        Dynamics::ClohessyWiltshire { mean_motion: n }
+    } else {
+        if d.has("mean_motion") {
+            return Err(err(&d.key("mean_motion"), "applies only to kind = \"cw\""));
+        }
+        Dynamics::DoubleIntegrator
+    };
+    let b = top.section_req("boundary", TRANSLATION_BOUNDARY_KEYS)?;
+    let state = |k: &str, required: bool| -> Result<[f64; 3], SpecError> {
+        let v = if required {
+            Some(b.vector_req::<3>(k)?)
+        } else {
+            b.vector::<3>(k)?
+        };
+        let v = v.unwrap_or([0.0; 3]);
+        if v.iter().any(|x| x.abs() > MAX_STATE) {
+            return Err(err(
+                &b.key(k),
+                format!(
+                    "components above {} are not supported, got {}",
+                    short(MAX_STATE),
+                    short_list(&v)
+                ),
+            ));
+        }
+        Ok(v)
+    };
+    let (r0, v0, rf, vf) = (
+        state("r0", true)?,
+        state("v0", false)?,
+        state("rf", true)?,
+        state("vf", false)?,
+    );
+    let keep_out = match top.section("keep_out", KEEP_OUT_KEYS)? {
+        Some(k) => {
+            let center = k.vector_req::<3>("center")?;
+            let radius = k.number_req("radius")?;
+            if !(radius > 0.0 && radius <= MAX_STATE) {
+                return Err(err(
+                    &k.key("radius"),
+                    format!("must be positive, got {}", short(radius)),
+                ));
+            }
+            for (name, r) in [("r0", r0), ("rf", rf)] {
+                let dist = ((r[0] - center[0]).powi(2)
+                    + (r[1] - center[1]).powi(2)
+                    + (r[2] - center[2]).powi(2))
+                .sqrt();
+                if dist <= radius {
+                    return Err(err(
+                        &format!("boundary.{name}"),
+                        format!(
+                            "lies inside the keep-out sphere ({} m from its centre, radius {})",
+                            short(dist),
+                            short(radius)
+                        ),
+                    ));
+                }
+            }
+            Some(KeepOut { center, radius })
+        }
+        None => None,
+    };
+    let transfer = Transfer {
+        mass,
+        force_max,
+        force_norm_max,
+        dynamics,
+        r0,
+        v0,
+        rf,
+        vf,
+        keep_out,
+    };
+    if let Err(e) = transfer.validate() {
+        return Err(err("boundary", e));
+    }
+    // the time scale the planner works on
+    let a = transfer.accel_scale();
+    let speed = |v: [f64; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    let dist = speed([rf[0] - r0[0], rf[1] - r0[1], rf[2] - r0[2]]);
+    let t = 2.0 * (dist / a).sqrt() + (speed(v0) + speed(vf)) / a;
+    if !(TIME_SCALE.0..=TIME_SCALE.1).contains(&t) {
+        return Err(err(
+            "vehicle.force_max",
+            format!(
+                "with these bounds, mass and end states the transfer takes about {} s; {}..{} s is supported (check the units)",
+                short(t),
+                short(TIME_SCALE.0),
+                short(TIME_SCALE.1)
+            ),
+        ));
+    }
+    let empty = toml::Table::new();
+    let keys: Vec<&str> = ["name"].iter().chain(IDVD_KEYS).copied().collect();
+    let m = match top.section("method", &keys)? {
+        Some(s) => s,
+        None => Section::new("method", &empty, &keys)?,
+    };
+    m.choice("name", &["idvd"])?;
+    if m.has("pin") {
+        return Err(err(
+            &m.key("pin"),
+            "does not apply to model = \"translation\": pin the boundary accelerations with boundary.a0 and boundary.af",
+        ));
+    }
+    let k = planner_keys(&m, TRANSLATION_MAX_ORDER)?;
+    let problem = TransferProblem::new(&transfer, k.order).map_err(|e| err("method.order", e))?;
+    let mut plan = k.plan;
+    for (key, at_end) in [("a0", false), ("af", true)] {
+        if let Some(a) = b.vector::<3>(key)? {
+            if problem.orders_per_end() == 0 {
+                return Err(err(
+                    &b.key(key),
+                    "order 3 matches position and velocity only: a pinned acceleration needs order 5 or more",
+                ));
+            }
+            for (i, ai) in a.iter().enumerate() {
+                plan.pins.push((problem.boundary_index(at_end, 2, i), *ai));
+            }
+        }
+    }
+    Ok(TranslationSpec {
+        transfer,
+        settings: TransferSettings {
+            order: k.order,
+            plan,
+        },
+    })
+}
+
+/// Highest order of the translation's curves (the planner's 48 free variables).
+pub const TRANSLATION_MAX_ORDER: usize = MAX_ORDER;
+
 const DEFAULT_COARSE: usize = 25;
 
 #[cfg(test)]
@@ -497,10 +821,10 @@ feasibility = "points"
 
     fn settings(text: &str) -> SlewSettings {
         match Spec::parse(text).unwrap() {
-            Spec::Attitude(AttitudeSpec {
-                method: AttitudeMethod::Idvd(s),
-                ..
-            }) => s,
+            Spec::Attitude(a) => match a.method {
+                AttitudeMethod::Idvd(s) => s,
+                other => panic!("{other:?}"),
+            },
             other => panic!("{other:?}"),
         }
     }

@@ -20,6 +20,11 @@
 //! assert!(u.norm().is_finite());
 //! ```
 #![warn(missing_docs)]
+pub mod plan;
+pub mod transfer;
+pub use plan::{solve, TransferCheck, TransferSettings, TransferSolution};
+pub use transfer::{Dynamics, KeepOut, Transfer, TransferError, TransferProblem};
+
 use flatness_core::flat_output::check_tau;
 use flatness_core::{series, CoreError, FlatOutput, InverseDynamics, Jet, Scalar};
 use nalgebra::{DMatrix, SVector, Vector3};
