@@ -330,3 +330,28 @@ fn translation_specs_solve_and_report_forces() {
         assert!(err.contains(key), "{to}: {err}");
     }
 }
+
+#[test]
+fn a_translation_pseudospectral_spec_reports_the_optimum_from_its_idvd_start() {
+    let spec = tmp("trps.toml");
+    let good = std::fs::read_to_string("examples/cw_keep_out.toml").unwrap();
+    std::fs::write(
+        &spec,
+        good.replace("name = \"idvd\"", "name = \"pseudospectral\"\nnodes = 30")
+            .replace("order = 7", "order = 5")
+            .replace("points = 100", "points = 30"),
+    )
+    .unwrap();
+    let json = tmp("trps.json");
+    let out = idvd()
+        .args(["solve", spec.to_str().unwrap(), "--json", json.to_str().unwrap(), "--quiet"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(s["method"], "pseudospectral");
+    assert_eq!(s["verification"]["passed"], true);
+    let (tf, warm) = (s["tf"].as_f64().unwrap(), s["warm_start_tf"].as_f64().unwrap());
+    assert!(tf < warm && tf > 0.9 * warm, "{tf} vs {warm}");
+}

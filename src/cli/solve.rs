@@ -10,7 +10,10 @@ use serde::Serialize;
 use solvers::Iteration;
 use std::io::Write;
 use std::time::Instant;
-use translation::{TransferCheck, TransferSolution};
+use translation::reference::{
+    solve_reference, verify_reference, ReferenceCheck, ReferenceTransfer,
+};
+use translation::{Transfer, TransferCheck, TransferSolution};
 
 /// Largest `--samples`: a row of the attitude CSV takes about 400 bytes, so this is a file
 /// of about 400 MB.
@@ -48,6 +51,8 @@ pub enum Check {
     Reference(Verification),
     /// Translation: forward integration, the force bounds and the keep-out sphere on samples.
     Transfer(TransferCheck),
+    /// Translation, pseudospectral: the Lagrange forces flown forward.
+    TransferReference(ReferenceCheck),
 }
 
 /// The JSON summary of `idvd solve`.
@@ -157,6 +162,7 @@ enum Rows {
     Eigenaxis(Box<EigenaxisSlew>, usize),
     Reference(Box<ReferenceSolution>),
     Transfer(Box<TransferSolution>),
+    TransferReference(Box<(ReferenceTransfer, Transfer)>),
 }
 
 /// A solved spec: the summary and the trajectory to tabulate.
@@ -180,6 +186,7 @@ impl Outcome {
                 Rows::Eigenaxis(e, points) => Ok(e.sample(*points)),
                 Rows::Reference(r) => Ok(node_table(r)),
                 Rows::Transfer(t) => Ok(t.trajectory(None)),
+                Rows::TransferReference(b) => Ok(b.0.table(&b.1, &b.0.node_times())),
             },
         }
     }
@@ -192,6 +199,10 @@ impl Outcome {
             Rows::Eigenaxis(e, _) => Ok(e.trajectory_at(taus)),
             Rows::Reference(r) => Ok(reference_at(r, taus)),
             Rows::Transfer(t) => Ok(t.trajectory_at(taus)),
+            Rows::TransferReference(b) => {
+                let times: Vec<f64> = taus.iter().map(|&u| u * b.0.tf).collect();
+                Ok(b.0.table(&b.1, &times))
+            }
         }
     }
 
@@ -348,6 +359,9 @@ fn run_translation(spec: &TranslationSpec, opts: &SolveOptions) -> Result<Outcom
     let settings = &spec.settings;
     let (sol, times) =
         timed(opts.repeat, || translation::solve(&spec.transfer, settings)).map_err(failed)?;
+    if let Some(rs) = &spec.reference {
+        return transfer_reference(spec, rs, sol, median(&times), opts);
+    }
     let check = sol.verify().map_err(failed)?;
     let solver_converged = sol.status.is_converged();
     let status = match (solver_converged, check.passed) {
@@ -391,6 +405,78 @@ fn run_translation(spec: &TranslationSpec, opts: &SolveOptions) -> Result<Outcom
             verification: Check::Transfer(check),
         },
         rows: Rows::Transfer(Box::new(sol)),
+    })
+}
+
+/// The pseudospectral transfer from the IDVD solution `warm`.
+fn transfer_reference(
+    spec: &TranslationSpec,
+    rs: &translation::reference::ReferenceSettings,
+    warm: TransferSolution,
+    warm_time: f64,
+    opts: &SolveOptions,
+) -> Result<Outcome, CliError> {
+    let (r, times) = timed(opts.repeat, || solve_reference(&warm, rs)).map_err(failed)?;
+    let v = verify_reference(&spec.transfer, &r).map_err(failed)?;
+    let t = &spec.transfer;
+    let mut nodes_max = [0.0f64; 3];
+    for u in &r.trajectory.node_controls {
+        for k in 0..3 {
+            nodes_max[k] = nodes_max[k].max(u[k].abs());
+        }
+    }
+    let dense = r.table(
+        t,
+        &(0..2001)
+            .map(|i| r.tf * i as f64 / 2000.0)
+            .collect::<Vec<_>>(),
+    );
+    let dm = dense.max_abs_control();
+    let norm = dense
+        .controls
+        .iter()
+        .map(|u| u.iter().map(|f| f * f).sum::<f64>().sqrt())
+        .fold(0.0, f64::max);
+    let success = r.status.is_success();
+    let status = match (success, v.passed) {
+        (true, false) => "Unverified".to_string(),
+        _ => format!("{:?}", r.status),
+    };
+    Ok(Outcome {
+        summary: Summary {
+            method: "pseudospectral".into(),
+            order: None,
+            points: None,
+            speed_law: None,
+            feasibility: None,
+            tf: r.tf,
+            status,
+            solver_status: format!("{:?}", r.status),
+            converged: success && v.passed,
+            verified: v.passed,
+            iterations: r.iterations,
+            starts: 1,
+            best_start: 0,
+            refinements: 0,
+            solve_time_s: median(&times),
+            solve_times_s: times,
+            max_abs_torque_nodes: None,
+            max_abs_torque_dense: None,
+            max_abs_force_nodes: Some(nodes_max),
+            max_abs_force_dense: Some([dm[0], dm[1], dm[2]]),
+            max_force_norm_dense: Some(norm),
+            min_keep_out_distance: v.min_keep_out_distance,
+            dense_violation: v.lagrange_overshoot.max(0.0),
+            decision: vec![r.tf],
+            evaluation_points: r.trajectory.node_t.len(),
+            nodes: Some(rs.nodes),
+            collocation: Some(format!("{:?}", rs.collocation).to_lowercase()),
+            start: Some("idvd".into()),
+            warm_start_tf: Some(warm.tf),
+            warm_start_time_s: Some(warm_time),
+            verification: Check::TransferReference(v),
+        },
+        rows: Rows::TransferReference(Box::new((r, t.clone()))),
     })
 }
 

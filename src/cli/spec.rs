@@ -44,8 +44,10 @@ pub enum Spec {
 pub struct TranslationSpec {
     /// The transfer.
     pub transfer: Transfer,
-    /// The planner settings.
+    /// The planner settings (for `name = "pseudospectral"`: of its IDVD warm start).
     pub settings: TransferSettings,
+    /// `name = "pseudospectral"`: the true minimum-time transfer's settings.
+    pub reference: Option<translation::reference::ReferenceSettings>,
 }
 
 /// An attitude spec: `[body]`, `[boundary]`, `[method]`.
@@ -758,12 +760,42 @@ fn translation_spec(top: &Section) -> Result<TranslationSpec, SpecError> {
         ));
     }
     let empty = toml::Table::new();
-    let keys: Vec<&str> = ["name"].iter().chain(IDVD_KEYS).copied().collect();
+    let ps_keys = ["nodes", "collocation", "coarse_nodes", "max_iter"];
+    let keys: Vec<&str> = ["name"]
+        .iter()
+        .chain(IDVD_KEYS)
+        .chain(&ps_keys)
+        .copied()
+        .collect();
     let m = match top.section("method", &keys)? {
         Some(s) => s,
         None => Section::new("method", &empty, &keys)?,
     };
-    m.choice("name", &["idvd"])?;
+    let name = m
+        .choice("name", &["idvd", "pseudospectral"])?
+        .unwrap_or("idvd");
+    let reference = if name == "pseudospectral" {
+        let r = reference_settings(&m)?;
+        Some(translation::reference::ReferenceSettings {
+            collocation: r.collocation,
+            nodes: r.nodes,
+            coarse_nodes: r.coarse_nodes,
+            sqp: r.sqp,
+            ..Default::default()
+        })
+    } else {
+        let mut applies = vec!["name"];
+        applies.extend(IDVD_KEYS);
+        let all: Vec<&str> = keys.clone();
+        not_applicable(&m, "idvd", &all, &applies)?;
+        None
+    };
+    if reference.is_some() && m.has("objective") {
+        return Err(err(
+            &m.key("objective"),
+            "does not apply to name = \"pseudospectral\" (the reference minimises t_f)",
+        ));
+    }
     if m.has("pin") {
         return Err(err(
             &m.key("pin"),
@@ -792,6 +824,7 @@ fn translation_spec(top: &Section) -> Result<TranslationSpec, SpecError> {
             order: k.order,
             plan,
         },
+        reference,
     })
 }
 

@@ -2,7 +2,7 @@
 use flatness_core::Scalar;
 
 /// `min t_f` subject to `x' = f(x, u)`, `x(0) = x_0`, `psi(x(t_f)) = 0`, box bounds on the
-/// states and controls and on `t_f`.
+/// states and controls and on `t_f`, and path constraints `g(x, u) >= 0`.
 ///
 /// The dynamics are generic over [`Scalar`], so the transcription differentiates them with
 /// num-dual (first and second order, per node) and nobody writes a Jacobian by hand. They
@@ -40,6 +40,13 @@ pub trait OptimalControlProblem {
             *ri = *xi - T::cst(*fi);
         }
     }
+    /// Number of path constraints `g(x, u) >= 0`, imposed at every node (none by default).
+    fn path_dim(&self) -> usize {
+        0
+    }
+    /// The path constraints at one instant, [`path_dim`](Self::path_dim) values,
+    /// nonnegative where they hold (normalised, as the bounds they stand for).
+    fn path<T: Scalar>(&self, _x: &[T], _u: &[T], _g: &mut [T]) {}
     /// Bounds on the final time, `0 < lower < upper`.
     fn final_time_bounds(&self) -> (f64, f64);
     /// Names of the state components (for CSV headers).

@@ -118,14 +118,18 @@ pub struct PseudospectralNlp<'a, P: OptimalControlProblem> {
     xf_col: Option<usize>,
     /// Number of final conditions.
     nf: usize,
+    /// Path constraints per node.
+    np: usize,
     n: usize,
     x0: Vec<f64>,
 }
 
-/// Per-node values and Jacobians `df/d(x, u)` (row-major `nx x nz`).
+/// Per-node values and Jacobians `df/d(x, u)` (row-major `nx x nz`), and those of the path
+/// constraints (`np x nz`).
 struct NodeDerivs {
     f: Vec<f64>,
     jac: Vec<f64>,
+    gjac: Vec<f64>,
 }
 
 impl<'a, P: OptimalControlProblem> PseudospectralNlp<'a, P> {
@@ -249,6 +253,7 @@ impl<'a, P: OptimalControlProblem> PseudospectralNlp<'a, P> {
             u_col,
             xf_col,
             nf,
+            np: problem.path_dim(),
             n: col + 1,
             x0,
         })
@@ -315,12 +320,49 @@ impl<'a, P: OptimalControlProblem> PseudospectralNlp<'a, P> {
                     let e = di.eps.unwrap_generic(Const::<N>, U1);
                     jac[i * nz..(i + 1) * nz].copy_from_slice(&e.as_slice()[..nz]);
                 }
+                let mut g = vec![DualSVec64::<N>::from(0.0); self.np];
+                self.problem.path(&z[..self.nx], &z[self.nx..], &mut g);
+                let mut gjac = vec![0.0; self.np * nz];
+                for (i, gi) in g.iter().enumerate() {
+                    let e = gi.eps.unwrap_generic(Const::<N>, U1);
+                    gjac[i * nz..(i + 1) * nz].copy_from_slice(&e.as_slice()[..nz]);
+                }
                 NodeDerivs {
                     f: dx.iter().map(|v| v.re).collect(),
                     jac,
+                    gjac,
                 }
             })
             .collect()
+    }
+
+    /// Hessian of `y . g(x_k, u_k)` (the path constraints) over `(x_k, u_k)`.
+    fn path_hessian_n<const N: usize>(&self, x: &[f64], k: usize, y: &[f64]) -> Vec<f64> {
+        let nz = self.nx + self.nu;
+        let z: Vec<Dual2SVec64<N>> = seed2(
+            self.node_state(x, k)
+                .iter()
+                .chain(self.node_control(x, k))
+                .copied(),
+        );
+        let mut g = vec![Dual2SVec64::<N>::from(0.0); self.np];
+        self.problem.path(&z[..self.nx], &z[self.nx..], &mut g);
+        let mut phi = Dual2SVec64::<N>::from(0.0);
+        for (gi, &yi) in g.iter().zip(y) {
+            phi += *gi * yi;
+        }
+        let h = phi.v2.unwrap_generic(Const::<N>, Const::<N>);
+        let mut hess = vec![0.0; nz * nz];
+        for r in 0..nz {
+            for c in 0..nz {
+                hess[r * nz + c] = h[(r, c)];
+            }
+        }
+        hess
+    }
+
+    fn path_hessian(&self, x: &[f64], k: usize, y: &[f64]) -> Vec<f64> {
+        dispatch!(self.nx + self.nu, self.path_hessian_n::<N>(x, k, y))
     }
 
     /// Gradient and Hessian of `s . f(x_k, u_k)` over `(x_k, u_k)`.
@@ -496,6 +538,23 @@ impl<'a, P: OptimalControlProblem> PseudospectralNlp<'a, P> {
                 }
             }
         }
+        // path constraints g(x_k, u_k) >= 0, after the equalities
+        let m_eq = base + self.nf;
+        let gval =
+            |k: usize, j: usize, l: usize| nd.map(|v| v.0[k].gjac[j * nz + l]).unwrap_or(0.0);
+        for k in 0..self.nodes() {
+            for j in 0..self.np {
+                let row = m_eq + k * self.np + j;
+                if let Some(c) = self.x_col(k) {
+                    for l in 0..nx {
+                        emit(row, c + l, gval(k, j, l));
+                    }
+                }
+                for l in 0..nu {
+                    emit(row, self.u_col[k] + l, gval(k, j, nx + l));
+                }
+            }
+        }
     }
 
     /// Node values of states and controls as a decision vector, from time functions
@@ -560,7 +619,7 @@ impl<P: OptimalControlProblem> SparseNlp for PseudospectralNlp<'_, P> {
         NlpDims {
             n: self.n,
             m_eq: self.nodes() * self.nx + quad,
-            m_in: 0,
+            m_in: self.nodes() * self.np,
         }
     }
 
@@ -588,8 +647,15 @@ impl<P: OptimalControlProblem> SparseNlp for PseudospectralNlp<'_, P> {
         (lb, ub)
     }
 
-    fn eval(&mut self, x: &[f64], c_eq: &mut [f64], _c_in: &mut [f64]) -> Result<f64, SolverError> {
+    fn eval(&mut self, x: &[f64], c_eq: &mut [f64], c_in: &mut [f64]) -> Result<f64, SolverError> {
         let nx = self.nx;
+        for k in 0..self.nodes() {
+            self.problem.path(
+                self.node_state(x, k),
+                self.node_control(x, k),
+                &mut c_in[k * self.np..(k + 1) * self.np],
+            );
+        }
         let tf = x[self.tf_col()];
         let f: Vec<Vec<f64>> = (0..self.nodes()).map(|k| self.rhs(x, k)).collect();
         for k in 0..self.nodes() {
@@ -679,7 +745,7 @@ impl<P: OptimalControlProblem> SparseNlp for PseudospectralNlp<'_, P> {
         x: &[f64],
         _sigma: f64,
         y_eq: &[f64],
-        _y_in: &[f64],
+        y_in: &[f64],
         values: &mut [f64],
     ) -> Result<(), SolverError> {
         // L = sigma t_f - y . c: the node terms are (t_f / 2) s_k . f(x_k, u_k) with
@@ -705,7 +771,15 @@ impl<P: OptimalControlProblem> SparseNlp for PseudospectralNlp<'_, P> {
             for i in 0..nx {
                 s[i] -= self.weights[k] * mu[i];
             }
-            let (grad, hess) = self.weighted_hessian(x, k, &s);
+            let (grad, mut hess) = self.weighted_hessian(x, k, &s);
+            // - y_in . g(x_k, u_k), without the factor t_f / 2 of the defect terms
+            let yk = &y_in[k * self.np..(k + 1) * self.np];
+            if yk.iter().any(|&v| v != 0.0) {
+                let hg = self.path_hessian(x, k, yk);
+                for (h, g) in hess.iter_mut().zip(&hg) {
+                    *h -= 2.0 / tf * g;
+                }
+            }
             // block variables: free part of z, then t_f
             let zs: Vec<usize> = if self.x_col(k).is_some() {
                 (0..nz).collect()
@@ -924,7 +998,7 @@ impl Pseudospectral {
                 y.extend(l.iter().take(nlp.nx).map(|v| v * nlp.weights[k]));
             }
             y.extend(mg.final_multipliers.iter().take(nlp.nf));
-            y.resize(dims.m_eq, 0.0);
+            y.resize(dims.m_eq + dims.m_in, 0.0);
             y
         });
         let r = SparseSqp::new(self.sqp.clone()).solve_from(&mut nlp, &x0, y0.as_deref(), observer);
@@ -1017,6 +1091,95 @@ mod tests {
                         "{col:?} ({r},{c})"
                     );
                 }
+            }
+        }
+    }
+
+    /// The double integrator with the speed bound `v <= 1/2` as a path constraint:
+    /// accelerate for 0.5 s, cruise at 1/2, decelerate: `t_f = 2.5`.
+    struct SpeedLimited;
+    impl OptimalControlProblem for SpeedLimited {
+        fn state_dim(&self) -> usize {
+            2
+        }
+        fn control_dim(&self) -> usize {
+            1
+        }
+        fn dynamics<T: Scalar>(&self, x: &[T], u: &[T], dx: &mut [T]) {
+            DoubleIntegrator.dynamics(x, u, dx)
+        }
+        fn control_bounds(&self) -> (Vec<f64>, Vec<f64>) {
+            DoubleIntegrator.control_bounds()
+        }
+        fn initial_state(&self) -> Vec<f64> {
+            DoubleIntegrator.initial_state()
+        }
+        fn final_state(&self) -> Vec<f64> {
+            DoubleIntegrator.final_state()
+        }
+        fn final_time_bounds(&self) -> (f64, f64) {
+            DoubleIntegrator.final_time_bounds()
+        }
+        fn path_dim(&self) -> usize {
+            1
+        }
+        fn path<T: Scalar>(&self, x: &[T], u: &[T], g: &mut [T]) {
+            // (nonlinear in the control too, so that its Hessian is exercised)
+            g[0] = (T::cst(0.5) - x[1]) * T::cst(2.0) + u[0] * u[0] * T::cst(1e-3);
+        }
+    }
+
+    #[test]
+    fn path_constraints_have_exact_derivatives_and_bind() {
+        for col in [Collocation::Gauss, Collocation::Radau] {
+            let p = SpeedLimited;
+            let mut nlp = PseudospectralNlp::new(&p, col, 6).unwrap();
+            let x: Vec<f64> = (0..nlp.n).map(|i| 0.3 + 0.1 * (i as f64).sin()).collect();
+            let d = nlp.dims();
+            assert_eq!(d.m_in, 6);
+            let st = nlp.jacobian_structure();
+            let mut v = vec![0.0; st.len()];
+            nlp.jacobian_values(&x, &mut v).unwrap();
+            let m = d.m_eq + d.m_in;
+            let mut dense = vec![vec![0.0; d.n]; m];
+            for (&(r, c), &val) in st.iter().zip(&v) {
+                dense[r][c] += val;
+            }
+            let h = 1e-6;
+            let all = |nlp: &mut PseudospectralNlp<SpeedLimited>, x: &[f64]| {
+                let (mut ce, mut ci) = (vec![0.0; d.m_eq], vec![0.0; d.m_in]);
+                nlp.eval(x, &mut ce, &mut ci).unwrap();
+                ce.extend(ci);
+                ce
+            };
+            for c in 0..d.n {
+                let (mut xp, mut xm) = (x.clone(), x.clone());
+                xp[c] += h;
+                xm[c] -= h;
+                let (cp, cm) = (all(&mut nlp, &xp), all(&mut nlp, &xm));
+                for r in 0..m {
+                    let fd = (cp[r] - cm[r]) / (2.0 * h);
+                    assert!(
+                        (fd - dense[r][c]).abs() < 1e-6 * (1.0 + fd.abs()),
+                        "{col:?} ({r},{c})"
+                    );
+                }
+            }
+            let ps = Pseudospectral {
+                collocation: col,
+                nodes: 40,
+                sqp: SparseSqpSettings::default(),
+            };
+            let r = ps
+                .solve(&p, 3.0, &|t| vec![t / 3.0, 1.0 / 3.0], &|_| vec![0.0], None)
+                .unwrap();
+            assert!(r.status.is_success(), "{col:?}: {:?}", r.status);
+            assert!((r.tf - 2.5).abs() < 2e-2, "{col:?}: {}", r.tf);
+            let tr = &r.trajectory;
+            for (xk, uk) in tr.node_states.iter().zip(&tr.node_controls) {
+                let mut g = [0.0];
+                p.path(xk, uk, &mut g);
+                assert!(g[0] >= -1e-8, "{col:?}: {xk:?} {uk:?}");
             }
         }
     }

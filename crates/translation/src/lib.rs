@@ -20,7 +20,10 @@
 //! assert!(u.norm().is_finite());
 //! ```
 #![warn(missing_docs)]
+// Per-axis loops `for i in 0..3` over several arrays read like the equations.
+#![allow(clippy::needless_range_loop)]
 pub mod plan;
+pub mod reference;
 pub mod transfer;
 pub use plan::{solve, TransferCheck, TransferSettings, TransferSolution};
 pub use transfer::{Dynamics, KeepOut, Transfer, TransferError, TransferProblem};

@@ -165,3 +165,52 @@ fn minimum_effort_at_a_fixed_final_time() {
     assert!(w.status.is_converged(), "{:?}", w.status);
     assert!(w.tf >= fast.tf * (1.0 - 1e-9), "{} vs {}", w.tf, fast.tf);
 }
+
+/// The pseudospectral optimum of the same transfer (keep-out sphere as a path constraint):
+/// below every IDVD plan, and IDVD at order 7 within 3 % of it; the Lagrange forces flown
+/// forward reach the end state.
+#[test]
+fn idvd_is_within_a_few_percent_of_the_pseudospectral_optimum() {
+    use translation::reference::{solve_reference, verify_reference, ReferenceSettings};
+    let mut t = rendezvous(true, None);
+    t.rf = [0.0, 10.0, 0.0];
+    t.vf = [0.0; 3];
+    let idvd = |order: usize| {
+        solve(
+            &t,
+            &TransferSettings {
+                order,
+                plan: PlanSettings {
+                    speed_law: SpeedLawKind::Eq36,
+                    ..PlanSettings::default()
+                },
+            },
+        )
+        .unwrap()
+    };
+    let (five, seven) = (idvd(5), idvd(7));
+    let r = solve_reference(
+        &seven,
+        &ReferenceSettings {
+            nodes: 40,
+            coarse_nodes: Some(20),
+            ..ReferenceSettings::default()
+        },
+    )
+    .unwrap();
+    assert!(r.status.is_success(), "{:?}", r.status);
+    let c = verify_reference(&t, &r).unwrap();
+    assert!(c.passed, "{c:?}");
+    assert!(
+        r.tf <= seven.tf && seven.tf <= five.tf,
+        "{} {} {}",
+        r.tf,
+        seven.tf,
+        five.tf
+    );
+    assert!(seven.tf <= 1.03 * r.tf, "gap {}", seven.tf / r.tf - 1.0);
+    for x in &r.trajectory.node_states {
+        let d = (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]).sqrt();
+        assert!(d >= 2.0 * (1.0 - 1e-6), "{d}");
+    }
+}
