@@ -10,11 +10,13 @@ use attitude::slew::{solve, Feasibility, Maneuver, SlewSettings};
 use attitude::{AttitudeError, RigidBody, TorqueBounds};
 use flatness_core::rng::SplitMix64;
 use serde::Serialize;
+use solvers::idvd::PlanSettings;
 use std::collections::BTreeMap;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::time::Instant;
+use translation::{Dynamics, KeepOut, Transfer, TransferError, TransferSettings};
 
 /// Fraction of the maneuvers with boundary rates.
 pub const TRACK_FRACTION: f64 = 0.3;
@@ -136,6 +138,8 @@ pub struct Config {
 /// Options of `idvd campaign`.
 #[derive(Debug, Clone)]
 pub struct CampaignOptions {
+    /// What is planned.
+    pub model: CampaignModel,
     /// Maneuvers.
     pub count: usize,
     /// Seed of the maneuvers.
@@ -151,6 +155,88 @@ pub struct CampaignOptions {
     pub threads: usize,
     /// Print a line per failure on stderr.
     pub verbose: bool,
+}
+
+/// The model a campaign plans.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum CampaignModel {
+    /// Rigid-body slews ([`campaign_maneuver`]).
+    Attitude,
+    /// Point-mass transfers ([`campaign_transfer`]).
+    Translation,
+}
+
+/// A uniform random direction.
+fn random_direction(r: &mut SplitMix64) -> [f64; 3] {
+    let (z, phi) = (r.symmetric(), std::f64::consts::TAU * r.uniform());
+    let rho = (1.0 - z * z).sqrt();
+    [rho * phi.cos(), rho * phi.sin(), z]
+}
+
+/// Transfer `index` of the campaign of `seed`: a double integrator or Clohessy-Wiltshire
+/// motion (`n = 0.0011 rad/s`) half the time each; mass log-uniform in `[10, 1000]` kg,
+/// per-axis force bounds uniform in `[0.05, 1]` N and in 20 % of the transfers a force-norm
+/// bound between the largest per-axis bound and the norm of all three; start and end
+/// positions at uniform directions and distances of 5-50 m from the origin; in 30 % of the
+/// transfers end velocities up to a fifth of the speed a bang-bang transfer reaches; in
+/// 30 % a keep-out sphere about a point near the middle of the straight line, of a radius
+/// from a tenth to a quarter of the distance, shrunk until both ends are outside it.
+pub fn campaign_transfer(seed: u64, index: u64) -> Result<Transfer, TransferError> {
+    let mut r = SplitMix64::new(seed ^ index.wrapping_mul(0xA24B_AED4_963E_E407));
+    r.next_u64();
+    let mass = 10f64.powf(1.0 + 2.0 * r.uniform());
+    let force_max: [f64; 3] = std::array::from_fn(|_| r.range(0.05, 1.0));
+    let force_norm_max = (r.uniform() < 0.2).then(|| {
+        let hi = force_max.iter().map(|f| f * f).sum::<f64>().sqrt();
+        let lo = force_max.iter().copied().fold(0.0, f64::max);
+        r.range(lo, hi)
+    });
+    let dynamics = if r.uniform() < 0.5 {
+        Dynamics::DoubleIntegrator
+    } else {
+        Dynamics::ClohessyWiltshire {
+            mean_motion: 0.0011,
+        }
+    };
+    let point = |r: &mut SplitMix64| {
+        let d = random_direction(r);
+        let s = r.range(5.0, 50.0);
+        d.map(|x| x * s)
+    };
+    let (r0, rf) = (point(&mut r), point(&mut r));
+    let dist = ((0..3).map(|i| (rf[i] - r0[i]).powi(2)).sum::<f64>()).sqrt();
+    let a = force_max.iter().copied().fold(f64::INFINITY, f64::min) / mass;
+    let peak = (a * dist.max(1.0)).sqrt();
+    let mut v = [[0.0; 3]; 2];
+    if r.uniform() < 0.3 {
+        for w in &mut v {
+            let d = random_direction(&mut r);
+            let s = 0.2 * peak * r.uniform();
+            *w = d.map(|x| x * s);
+        }
+    }
+    let keep_out = (r.uniform() < 0.3).then(|| {
+        let mid: [f64; 3] = std::array::from_fn(|i| 0.5 * (r0[i] + rf[i]));
+        let off = random_direction(&mut r).map(|x| x * 0.1 * dist);
+        let center: [f64; 3] = std::array::from_fn(|i| mid[i] + off[i]);
+        let to = |p: [f64; 3]| ((0..3).map(|i| (p[i] - center[i]).powi(2)).sum::<f64>()).sqrt();
+        let radius = (r.range(0.1, 0.25) * dist).min(0.9 * to(r0).min(to(rf)));
+        KeepOut { center, radius }
+    });
+    let t = Transfer {
+        mass,
+        force_max,
+        force_norm_max,
+        dynamics,
+        r0,
+        v0: v[0],
+        rf,
+        vf: v[1],
+        keep_out,
+    };
+    t.validate()?;
+    Ok(t)
 }
 
 /// Percentiles of the solve times, seconds.
@@ -184,6 +270,12 @@ impl Percentiles {
             max: at(1.0),
         }
     }
+}
+
+/// One random case of a campaign.
+enum Case {
+    Slew(Box<Maneuver>),
+    Transfer(Box<Transfer>),
 }
 
 /// The outcome of one case (a maneuver with one configuration).
@@ -230,6 +322,8 @@ pub struct ConfigReport {
 /// The campaign report (`--json`).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Report {
+    /// What was planned.
+    pub model: CampaignModel,
     /// Seed of the maneuvers.
     pub seed: u64,
     /// Maneuvers.
@@ -266,7 +360,7 @@ fn error_kind(e: &AttitudeError) -> String {
         .to_string()
 }
 
-/// Plan and check one case.
+/// Plan and check one slew.
 fn run_case(m: &Maneuver, c: &Config) -> (CaseOutcome, f64) {
     let settings = SlewSettings {
         order: c.order,
@@ -281,6 +375,37 @@ fn run_case(m: &Maneuver, c: &Config) -> (CaseOutcome, f64) {
     let outcome = match r {
         Err(p) => CaseOutcome::Panic(panic_message(&p)),
         Ok(Err(e)) => CaseOutcome::Failed(error_kind(&e), e.to_string()),
+        Ok(Ok(sol)) if !sol.status.is_converged() => CaseOutcome::Failed(
+            format!("{:?}", sol.status),
+            format!("t_f {} after {} iterations", sol.tf, sol.iterations),
+        ),
+        Ok(Ok(sol)) => match catch_unwind(AssertUnwindSafe(|| sol.verify())) {
+            Err(p) => CaseOutcome::Panic(panic_message(&p)),
+            Ok(Err(e)) => CaseOutcome::Failed("VerifyError".into(), e.to_string()),
+            Ok(Ok(check)) if check.passed => CaseOutcome::Verified,
+            Ok(Ok(check)) => CaseOutcome::Failed("Unverified".into(), format!("{check:?}")),
+        },
+    };
+    (outcome, time)
+}
+
+/// Plan and check one transfer.
+fn run_transfer(t: &Transfer, c: &Config) -> (CaseOutcome, f64) {
+    let settings = TransferSettings {
+        order: c.order,
+        plan: PlanSettings {
+            points: c.points,
+            feasibility: c.feasibility,
+            threads: 1,
+            ..PlanSettings::default()
+        },
+    };
+    let start = Instant::now();
+    let r = catch_unwind(AssertUnwindSafe(|| translation::solve(t, &settings)));
+    let time = start.elapsed().as_secs_f64();
+    let outcome = match r {
+        Err(p) => CaseOutcome::Panic(panic_message(&p)),
+        Ok(Err(e)) => CaseOutcome::Failed("TransferError".into(), e.to_string()),
         Ok(Ok(sol)) if !sol.status.is_converged() => CaseOutcome::Failed(
             format!("{:?}", sol.status),
             format!("t_f {} after {} iterations", sol.tf, sol.iterations),
@@ -330,11 +455,19 @@ pub fn run(o: &CampaignOptions) -> Report {
         if i >= o.count {
             break;
         }
-        let man = campaign_maneuver(o.seed, i as u64);
+        let case: Result<Case, String> = match o.model {
+            CampaignModel::Attitude => campaign_maneuver(o.seed, i as u64)
+                .map(|m| Case::Slew(Box::new(m.maneuver)))
+                .map_err(|e| e.to_string()),
+            CampaignModel::Translation => campaign_transfer(o.seed, i as u64)
+                .map(|t| Case::Transfer(Box::new(t)))
+                .map_err(|e| e.to_string()),
+        };
         for (k, c) in configs.iter().enumerate() {
-            let r = match &man {
-                Ok(m) => run_case(&m.maneuver, c),
-                Err(e) => (CaseOutcome::Failed("Generator".into(), e.to_string()), 0.0),
+            let r = match &case {
+                Ok(Case::Slew(m)) => run_case(m, c),
+                Ok(Case::Transfer(t)) => run_transfer(t, c),
+                Err(e) => (CaseOutcome::Failed("Generator".into(), e.clone()), 0.0),
             };
             if o.verbose {
                 let what = match &r.0 {
@@ -412,6 +545,7 @@ pub fn run(o: &CampaignOptions) -> Report {
     let verified: usize = per.iter().map(|r| r.verified).sum();
     let all: Vec<f64> = times.concat();
     Report {
+        model: o.model,
         seed: o.seed,
         maneuvers: o.count,
         count,
@@ -434,8 +568,8 @@ pub fn run(o: &CampaignOptions) -> Report {
 /// The report as a table for the terminal.
 pub fn table(r: &Report) -> String {
     let mut s = format!(
-        "{} maneuvers (seed {}), {} cases in {:.1} s\n| order | feasibility | cases | verified | failures | panics | p50 (ms) | p90 (ms) | p99 (ms) | max (ms) |\n|---|---|---|---|---|---|---|---|---|---|\n",
-        r.maneuvers, r.seed, r.count, r.wall_time_s
+        "{} {:?} maneuvers (seed {}), {} cases in {:.1} s\n| order | feasibility | cases | verified | failures | panics | p50 (ms) | p90 (ms) | p99 (ms) | max (ms) |\n|---|---|---|---|---|---|---|---|---|---|\n",
+        r.maneuvers, r.model, r.seed, r.count, r.wall_time_s
     );
     for c in &r.configs {
         let f: Vec<String> = c.failures.iter().map(|(k, v)| format!("{k} {v}")).collect();
@@ -597,8 +731,33 @@ mod tests {
     }
 
     #[test]
+    fn transfers_are_deterministic_and_valid() {
+        let ts: Vec<Transfer> = (0..300).map(|i| campaign_transfer(5, i).unwrap()).collect();
+        assert_eq!(ts[9], campaign_transfer(5, 9).unwrap());
+        let keep = ts.iter().filter(|t| t.keep_out.is_some()).count();
+        assert!((50..=140).contains(&keep), "{keep}");
+        let cw = ts
+            .iter()
+            .filter(|t| matches!(t.dynamics, Dynamics::ClohessyWiltshire { .. }))
+            .count();
+        assert!((100..=200).contains(&cw), "{cw}");
+        let r = run(&CampaignOptions {
+            model: CampaignModel::Translation,
+            count: 3,
+            seed: 1,
+            orders: vec![5],
+            feasibilities: vec![Feasibility::Continuous],
+            points: 25,
+            threads: 2,
+            verbose: false,
+        });
+        assert_eq!((r.count, r.panics, r.unverified), (3, 0, 0));
+    }
+
+    #[test]
     fn a_small_campaign_verifies_and_reports() {
         let r = run(&CampaignOptions {
+            model: CampaignModel::Attitude,
             count: 3,
             seed: 1,
             orders: vec![5],

@@ -344,14 +344,27 @@ fn a_translation_pseudospectral_spec_reports_the_optimum_from_its_idvd_start() {
     .unwrap();
     let json = tmp("trps.json");
     let out = idvd()
-        .args(["solve", spec.to_str().unwrap(), "--json", json.to_str().unwrap(), "--quiet"])
+        .args([
+            "solve",
+            spec.to_str().unwrap(),
+            "--json",
+            json.to_str().unwrap(),
+            "--quiet",
+        ])
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     assert_eq!(s["method"], "pseudospectral");
     assert_eq!(s["verification"]["passed"], true);
-    let (tf, warm) = (s["tf"].as_f64().unwrap(), s["warm_start_tf"].as_f64().unwrap());
+    let (tf, warm) = (
+        s["tf"].as_f64().unwrap(),
+        s["warm_start_tf"].as_f64().unwrap(),
+    );
     assert!(tf < warm && tf > 0.9 * warm, "{tf} vs {warm}");
 }

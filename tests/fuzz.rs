@@ -156,6 +156,73 @@ fn valid_spec() -> impl Strategy<Value = Lines> {
         })
 }
 
+/// A valid translation spec, as lines.
+fn valid_translation_spec() -> impl Strategy<Value = Lines> {
+    (
+        pick(&["100.0", "1.0", "2500"]),
+        pick(&["[0.1, 0.1, 0.1]", "[0.5, 0.2, 0.3]"]),
+        prop::option::of(pick(&["0.12", "1.0"])),
+        prop::option::of(pick(&["0.0010618", "0.0"])),
+        pick(&["[0.0, -10.0, 0.0]", "[5.0, 3.0, -2.0]"]),
+        pick(&["[0.0, 10.0, 0.0]", "[0.0, 0.0, 0.0]", "[20.0, 0.0, 1.0]"]),
+        prop::option::of(pick(&["[0.0, 0.01, 0.0]", "[0.0, 0.0, 0.0]"])),
+        prop::option::of(pick(&["[0.0, 0.0, 0.0]", "[0.001, 0.0, 0.0]"])),
+        prop::option::of(pick(&["1.0", "2.0"])),
+        (
+            prop::option::of(pick(&["3", "5", "7"])),
+            prop::option::of(pick(&["2", "12", "25"])),
+            prop::option::of(pick(&["\"eq20\"", "\"eq36\""])),
+            prop::option::of(pick(&["\"points\"", "\"continuous\""])),
+            prop::option::of(pick(&["\"effort\"", "\"time-effort\"", "\"time\""])),
+        ),
+    )
+        .prop_map(|(mass, f, norm, n, r0, rf, vf, a0, radius, m)| {
+            let mut l: Lines = vec![("".into(), "model".into(), "\"translation\"".into())];
+            let mut push = |t: &str, k: &str, v: Option<String>| {
+                if let Some(v) = v {
+                    l.push((t.into(), k.into(), v));
+                }
+            };
+            push("vehicle", "mass", Some(mass));
+            push("vehicle", "force_max", Some(f));
+            push("vehicle", "force_norm_max", norm);
+            match n {
+                Some(n) => {
+                    push("dynamics", "kind", Some("\"cw\"".into()));
+                    push("dynamics", "mean_motion", Some(n));
+                }
+                None => push("dynamics", "kind", Some("\"double-integrator\"".into())),
+            }
+            push("boundary", "r0", Some(r0));
+            push("boundary", "rf", Some(rf));
+            push("boundary", "vf", vf);
+            let (order, points, law, feas, objective) = m;
+            if order.as_deref() != Some("3") {
+                push("boundary", "a0", a0);
+            }
+            if let Some(r) = radius {
+                push("keep_out", "center", Some("[100.0, 100.0, 100.0]".into()));
+                push("keep_out", "radius", Some(r));
+            }
+            push("method", "order", order);
+            push("method", "points", points);
+            push("method", "speed_law", law);
+            push("method", "feasibility", feas);
+            match objective.as_deref() {
+                Some("\"effort\"") => {
+                    push("method", "objective", objective.clone());
+                    push("method", "tf", Some("5000.0".into()));
+                }
+                Some("\"time-effort\"") => {
+                    push("method", "objective", objective.clone());
+                    push("method", "effort_weight", Some("10.0".into()));
+                }
+                _ => push("method", "objective", objective),
+            }
+            l
+        })
+}
+
 /// A bad value for any key: edge numbers, wrong lengths and types.
 fn bad_value() -> impl Strategy<Value = String> {
     prop_oneof![
@@ -192,7 +259,7 @@ fn render(l: &Lines) -> String {
 /// a syntax error).
 fn spec_text() -> impl Strategy<Value = String> {
     (
-        valid_spec(),
+        prop_oneof![2 => valid_spec(), 1 => valid_translation_spec()],
         prop::collection::vec((0..4usize, any::<prop::sample::Index>(), bad_value()), 0..3),
     )
         .prop_map(|(mut l, muts)| {
@@ -232,7 +299,8 @@ fn spec_text() -> impl Strategy<Value = String> {
 
 /// The tables and keys a spec error may name.
 const KEY_ROOTS: &[&str] = &[
-    "spec", "model", "body", "boundary", "method", "colour", "extra",
+    "spec", "model", "body", "boundary", "method", "colour", "extra", "vehicle", "dynamics",
+    "keep_out", "inertia", "order",
 ];
 
 /// Whether every number of a CSV file and of a JSON value is finite.

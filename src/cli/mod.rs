@@ -108,6 +108,9 @@ enum Command {
     },
     /// Plan and verify random maneuvers; report what converged and verified.
     Campaign {
+        /// What to plan: attitude (slews) or translation (point-mass transfers).
+        #[arg(long, default_value = "attitude", value_parser = ["attitude", "translation"])]
+        model: String,
         /// Number of random maneuvers.
         #[arg(long, default_value_t = 200, value_parser = clap::value_parser!(u64).range(1..=10_000_000))]
         count: u64,
@@ -271,6 +274,7 @@ where
             check,
         }),
         Command::Campaign {
+            model,
             count,
             seed,
             order,
@@ -296,6 +300,11 @@ where
                 )));
             }
             let o = crate::campaign::CampaignOptions {
+                model: if model == "translation" {
+                    crate::campaign::CampaignModel::Translation
+                } else {
+                    crate::campaign::CampaignModel::Attitude
+                },
                 count: count as usize,
                 seed,
                 orders: order,

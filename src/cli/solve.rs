@@ -572,6 +572,7 @@ fn eigenaxis_check(m: &Maneuver, slew: &EigenaxisSlew) -> Result<SlewCheck, CliE
     Ok(SlewCheck {
         attitude_error_deg,
         rate_error,
+        segment_errors: None,
         rate_scale,
         bound_violation,
         bound_samples: tr.len(),
