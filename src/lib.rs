@@ -41,3 +41,8 @@ pub use translation;
 pub mod campaign;
 pub mod cli;
 pub mod paper;
+
+/// The README's Rust examples, run as doc tests.
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;

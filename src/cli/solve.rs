@@ -132,27 +132,74 @@ pub struct Summary {
     pub verification: Check,
 }
 
-impl Summary {
-    /// Whether every number of the summary is finite.
-    pub fn is_finite(&self) -> bool {
-        let json = serde_json::to_value(self).unwrap_or(serde_json::Value::Null);
-        fn finite(v: &serde_json::Value) -> bool {
-            match v {
-                // serde_json writes NaN and infinities as null
-                serde_json::Value::Null => false,
-                serde_json::Value::Array(a) => a.iter().all(finite),
-                serde_json::Value::Object(o) => o.values().all(finite),
-                _ => true,
+impl Check {
+    /// The numbers of the check (absent optional ones left out).
+    fn numbers(&self) -> Vec<f64> {
+        match self {
+            Check::Slew(c) => {
+                let mut v = vec![
+                    c.attitude_error_deg,
+                    c.rate_error,
+                    c.rate_scale,
+                    c.bound_violation,
+                ];
+                if let Some((a, r)) = c.segment_errors {
+                    v.extend([a, r]);
+                }
+                v
+            }
+            Check::Reference(c) => vec![
+                c.lagrange_overshoot,
+                c.lagrange_attitude_error_deg,
+                c.lagrange_rate_error,
+                c.linear_attitude_error_deg,
+                c.linear_rate_error,
+                c.rate_scale,
+            ],
+            Check::Transfer(c) => {
+                let mut v = vec![
+                    c.position_error,
+                    c.velocity_error,
+                    c.length_scale,
+                    c.speed_scale,
+                    c.bound_violation,
+                    c.max_force_norm,
+                ];
+                v.extend(c.min_keep_out_distance);
+                v
+            }
+            Check::TransferReference(c) => {
+                let mut v = vec![c.lagrange_overshoot, c.position_error, c.velocity_error];
+                v.extend(c.min_keep_out_distance);
+                v
             }
         }
-        // (absent options are null too: only the numbers that are present count)
-        match &json {
-            serde_json::Value::Object(o) => o
-                .iter()
-                .filter(|(_, v)| !v.is_null())
-                .all(|(_, v)| finite(v)),
-            _ => false,
+    }
+}
+
+impl Summary {
+    /// Whether every number of the summary is finite (absent optional ones left out).
+    pub fn is_finite(&self) -> bool {
+        let mut v = vec![self.tf, self.solve_time_s, self.dense_violation];
+        v.extend(&self.solve_times_s);
+        v.extend(&self.decision);
+        for a in [
+            self.max_abs_torque_nodes,
+            self.max_abs_torque_dense,
+            self.max_abs_force_nodes,
+            self.max_abs_force_dense,
+        ]
+        .into_iter()
+        .flatten()
+        {
+            v.extend(a);
         }
+        v.extend(self.max_force_norm_dense);
+        v.extend(self.min_keep_out_distance);
+        v.extend(self.warm_start_tf);
+        v.extend(self.warm_start_time_s);
+        v.extend(self.verification.numbers());
+        v.iter().all(|x| x.is_finite())
     }
 }
 

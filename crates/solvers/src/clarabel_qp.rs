@@ -80,7 +80,7 @@ pub fn solve_csc(
         sb.max_iter(it);
     }
     // faer's supernodal LDL for the large transcription QPs (their dense collocation
-    // blocks fill in: 3x faster than QDLDL at 100 nodes), QDLDL for small dense ones
+    // blocks fill in, where a supernodal factorisation wins), QDLDL for small dense ones
     let kkt_dim = p.n + a.m;
     sb.direct_solve_method(
         if kkt_dim > FAER_THRESHOLD {

@@ -13,8 +13,8 @@
 //! A problem that declares dependent variables ([`SparseNlp::condensing`]: the states of a
 //! transcription, fixed by its collocation rows) gets its QPs condensed onto the other
 //! variables ([`crate::condensed`]; one dense LU per SQP iteration, and a small dense QP
-//! for the interior point): 2.6-6x faster on the 100-node attitude transcriptions, whose
-//! whole KKT systems fill in almost completely. Without condensing, once the active set
+//! for the interior point), which pays off where the whole KKT systems fill in almost
+//! completely, as those of the Gauss pseudospectral method do (docs/reference.md). Without condensing, once the active set
 //! settles each QP is first tried as an *equality* QP on the previous QP's active rows
 //! ([`crate::clarabel_qp::solve_csc_active`]: a single KKT factorisation, with up to four
 //! primal active-set corrections); its answer is used only when it solves the full QP

@@ -1,16 +1,14 @@
 //! A team of persistent helper threads that run one closure together with the calling
 //! thread ([`run`]), for the planner's parallel maps.
 //!
-//! Why not a general pool: on the 2-core VM this project is measured on, a sleeping thread
-//! is slow to run again after it is woken. Traced with rayon's pool (whose workers sleep
-//! within microseconds of running out of work), Table 2 order 5 at 100 points: the solve,
-//! handed to a sleeping worker, started there 0.15-0.8 ms after the call, and the second
-//! worker joined 1-4 ms late in most solves, so that one thread often ran all four starts.
-//! Here the calling thread is itself a participant (no hand-off), and an idle helper spins
-//! for [`SPIN`] before it sleeps, like the OpenMP runtimes do (`OMP_WAIT_POLICY`,
-//! `KMP_BLOCKTIME`): a solve that follows another within that time finds it awake (traced:
-//! joined within 3 us of the job's start in 90 % of solves). The cost is up to [`SPIN`] of
-//! one core per helper after each parallel stage.
+//! Why not a general pool: a solve lasts a few milliseconds, about as long as a sleeping
+//! thread can take to run again after it is woken on a small virtual machine, so a pool whose
+//! workers sleep as soon as they run out of work leaves one thread to run most starts. Here
+//! the calling thread is itself a participant (no hand-off), and an idle helper spins for
+//! [`SPIN`] before it sleeps, like the OpenMP runtimes do (`OMP_WAIT_POLICY`,
+//! `KMP_BLOCKTIME`): a solve that follows another within that time finds it awake. The cost
+//! is up to [`SPIN`] of one core per helper after each parallel stage (docs/performance.md
+//! gives the measurements behind the design).
 //!
 //! One closure runs at a time per team; a second caller (another thread, or a parallel map
 //! nested inside a participant) runs its closure alone, on its own thread. Helpers that have
@@ -143,10 +141,7 @@ pub(super) fn run(threads: usize, work: &(dyn Fn() + Sync)) {
 }
 
 /// The steps of a busy wait: spin hints, and yields to other threads once it has lasted
-/// [`SPIN`]. (Traced over 200 solves, on a version that also moved the helper off the caller's
-/// CPU: yielding from the start, every 64 spins, the helper
-/// joined a job within 4 us of its opening in 75 % of them, but the 90th percentile was
-/// 0.95 ms; with spin hints alone it was 3 us.)
+/// [`SPIN`] (yielding earlier lets a woken helper join late).
 pub(super) struct Backoff {
     spins: u32,
     since: Instant,
