@@ -32,7 +32,7 @@ pub struct SlewCheck {
     /// Largest final body-rate error, rad/s.
     pub rate_error: f64,
     /// When the single flight misses (an unstable motion amplifies round-off): the largest
-    /// attitude (deg) and rate errors of [`SEGMENTS`] segments each flown from the planned
+    /// attitude (deg) and rate errors of 64 segments each flown from the planned
     /// state.
     pub segment_errors: Option<(f64, f64)>,
     /// The rate scale of the relative rate test, rad/s.
@@ -50,7 +50,7 @@ pub struct SlewCheck {
 impl SlewSolution {
     /// Check the slew independently of the planner: integrate Euler's equations and the
     /// kinematics from `(q0, w0)` under the planned torque (or, where the motion is unstable,
-    /// each of [`SEGMENTS`] segments from the planned state) (Dormand-Prince at a relative
+    /// each of 64 segments from the planned state) (Dormand-Prince at a relative
     /// tolerance of 1e-12, in the virtual argument: `dx/dtau = f(x, T(tau)) / lambda(tau)`,
     /// which needs no inversion of `t(tau)`), compare the end with `(q_f, w_f)`, and sample
     /// the torque through the generic flat-output path ([`flatness_core::trajectory::sample`],
