@@ -41,6 +41,7 @@ pub mod boundary;
 pub mod eigenaxis;
 pub mod error;
 pub mod exp_log;
+pub mod prepared;
 pub mod quaternion;
 pub mod rigid_body;
 pub mod slew;

@@ -1,6 +1,7 @@
-//! A planner-specific evaluator of `q, q', q''` on a fixed grid, for the inner loop of the
-//! NLP (the torque values at every evaluation; the Jacobian's derivatives come from
-//! [`super::tangent`], the exact Hessian's from second-order duals through this code).
+//! A fast evaluator of `q, q', q''` of a [`QuatBezier`] at many points with precomputed
+//! cumulative bases ([`PreparedCurve`]): the inner loop of the planners' evaluations (the
+//! slew's torque at every evaluation point; over dual numbers for the Jacobians and
+//! Hessians that differentiate through it).
 //!
 //! Same mathematics as [`QuatBezier::jet`] (and tested against it), arranged for speed:
 //! each factor's unit axis `u_i` and half angle rate `h_i = |omega_i| / 2` are computed once
@@ -22,12 +23,12 @@ struct Factor<T> {
 }
 
 /// A curve prepared for repeated order-2 evaluation.
-pub struct Prepared<T> {
+pub struct PreparedCurve<T> {
     q0: Quat<T>,
     factors: Vec<Factor<T>>,
 }
 
-impl<T: Scalar> Prepared<T> {
+impl<T: Scalar> PreparedCurve<T> {
     /// Prepare `curve`, skipping the factors flagged in `identity` (which must be exactly
     /// the identity rotation with zero derivatives).
     pub fn new(curve: &QuatBezier<T>, identity: &[bool]) -> Self {
@@ -123,7 +124,7 @@ mod tests {
         ];
         let q0 = crate::exp_log::exp([0.2, 0.1, -0.3]);
         let curve = QuatBezier::new(q0, omega).unwrap();
-        let prep = Prepared::new(&curve, &[true, false, false, false, true]);
+        let prep = PreparedCurve::new(&curve, &[true, false, false, false, true]);
         for &tau in &[0.0, 0.13, 0.5, 0.97, 1.0] {
             let b = cumulative(5, tau);
             let got = prep.jet2(&b);
@@ -145,7 +146,7 @@ mod tests {
             [x * 0.0; 3],
         ];
         let curve = QuatBezier::new(Quat::identity(), w).unwrap();
-        let prep = Prepared::new(&curve, &[true, false, false, false, true]);
+        let prep = PreparedCurve::new(&curve, &[true, false, false, false, true]);
         let b = cumulative(5, 0.4);
         let got = prep.jet2(&b);
         let want = curve.jet_with_basis(&b, 2);

@@ -13,7 +13,6 @@
 //! slew and, for rest-to-rest maneuvers, a KKT point by symmetry: the planner starts from
 //! seeded symmetry-breaking boundary accelerations instead (see [`solvers::idvd`] for the
 //! multi-start staging and the continuous mode).
-mod fast;
 mod jacobian;
 mod model;
 mod tangent;

@@ -2,10 +2,10 @@
 //! to the boundary attitudes and rates, with the body-rate derivatives of orders `1..k-1` at
 //! both ends as the boundary block (angular accelerations, jerks, ...), and the six torque
 //! bounds (upper and lower per axis, normalised by the bound) as the constraint series.
-use super::fast::Prepared;
 use super::Maneuver;
 use crate::bernstein::cumulative_into;
 use crate::boundary::{match_boundary, BoundaryCondition};
+use crate::prepared::PreparedCurve;
 use crate::rigid_body::body_rates;
 use crate::{AttitudeError, Quat, QuatBezier};
 use flatness_core::problem::{FlatProblem, Hints};
@@ -35,7 +35,7 @@ pub struct SlewProblem {
 /// The matched curve of one decision vector, prepared for evaluation.
 pub struct SlewCurves<T> {
     curve: QuatBezier<T>,
-    prepared: Prepared<T>,
+    prepared: PreparedCurve<T>,
 }
 
 impl<T: Scalar> SlewCurves<T> {
@@ -182,7 +182,7 @@ impl FlatProblem for SlewProblem {
         law: &Quadratic<T>,
     ) -> Result<SlewCurves<T>, CoreError> {
         let curve = self.curve(boundary, law).map_err(core)?;
-        let prepared = Prepared::new(&curve, &self.identity);
+        let prepared = PreparedCurve::new(&curve, &self.identity);
         Ok(SlewCurves { curve, prepared })
     }
 

@@ -264,7 +264,7 @@ impl<'a> TorqueTangent<'a> {
     }
 
     /// The torque (the linearisation point's value; the NLP takes values from the faster
-    /// [`super::fast::Prepared`]).
+    /// [`crate::prepared::PreparedCurve`]).
     #[cfg(test)]
     pub fn torque(&self) -> [f64; 3] {
         let [l, l1] = self.lam;
