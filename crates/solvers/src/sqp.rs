@@ -577,8 +577,9 @@ impl<Q: QpSolver> Sqp<Q> {
                 }
                 if elastic {
                     gq[(n, n)] = s.elastic_penalty;
+                    // J d + c (1 - xi) = 0
                     for i in 0..m_eq {
-                        a_eq[(i, n)] = cur.c_eq[i];
+                        a_eq[(i, n)] = -cur.c_eq[i];
                     }
                     b_eq = -&cur.c_eq;
                     a_in[(mw + nb, n)] = 1.0;
@@ -631,6 +632,13 @@ impl<Q: QpSolver> Sqp<Q> {
                     };
                     match r {
                         Ok(sol) => sol,
+                        Err(_) if b != DMatrix::identity(n, n) => {
+                            // an ill-conditioned quasi-Newton model can make even the elastic
+                            // QP fail numerically: restart the model and try again
+                            b = DMatrix::identity(n, n);
+                            prev = None;
+                            continue;
+                        }
                         Err(e) => {
                             status = SqpStatus::QpFailure(e.to_string());
                             break;

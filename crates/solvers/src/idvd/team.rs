@@ -75,7 +75,10 @@ fn team(threads: usize) -> Option<&'static Team> {
     let started = (1..threads)
         .take_while(|i| {
             std::thread::Builder::new()
-                .name(format!("idvd-slew-{threads}-{i}"))
+                .name(format!("idvd-plan-{threads}-{i}"))
+                // exact Hessians of the larger models keep hyper-dual numbers of a few
+                // thousand components on the stack (reserved, not committed, memory)
+                .stack_size(HELPER_STACK)
                 .spawn(move || t.helper())
                 .is_ok()
         })
@@ -86,6 +89,9 @@ fn team(threads: usize) -> Option<&'static Team> {
     teams.push((threads, t));
     Some(t)
 }
+
+/// Stack of a helper thread, bytes.
+const HELPER_STACK: usize = 256 << 20;
 
 /// The sizes of the teams created so far.
 #[cfg(test)]
