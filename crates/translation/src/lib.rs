@@ -22,6 +22,7 @@
 #![warn(missing_docs)]
 // Per-axis loops `for i in 0..3` over several arrays read like the equations.
 #![allow(clippy::needless_range_loop)]
+pub mod docking;
 pub mod plan;
 pub mod reference;
 pub mod transfer;

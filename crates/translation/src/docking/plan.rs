@@ -1,0 +1,385 @@
+//! Planning a [`Docking`] with the generic IDVD planner, and checking the result by flying the
+//! chaser and the target forward together.
+use super::model::{DockingCurves, DockingProblem};
+use super::{Docking, DockingMode};
+use crate::transfer::TransferError;
+use attitude::time_optimal::attitude_error_deg;
+use attitude::Quat;
+use flatness_core::integrate::{integrate, Tolerances};
+use flatness_core::problem::FlatProblem;
+use flatness_core::trajectory::linspace;
+use flatness_core::{Quadratic, Trajectory};
+use serde::Serialize;
+use solvers::idvd::{plan, Feasibility, PlanSettings};
+use solvers::SqpStatus;
+
+/// Settings of a docking plan.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DockingSettings {
+    /// Odd order of both curves, 3..=9.
+    pub order: usize,
+    /// The target is propagated over this many times the planner's first guess of `t_f`.
+    pub span_factor: f64,
+    /// The planner's settings.
+    pub plan: PlanSettings,
+}
+
+impl Default for DockingSettings {
+    fn default() -> Self {
+        Self {
+            order: 5,
+            span_factor: 10.0,
+            plan: default_plan(),
+        }
+    }
+}
+
+/// The planner's defaults with an SQP limit of 1000 iterations: the coupled model's 30 to 54
+/// variables need more quasi-Newton iterations than a slew's.
+pub fn default_plan() -> PlanSettings {
+    let d = PlanSettings::default();
+    PlanSettings {
+        sqp: d.sqp.clone().max_iter(1000),
+        ..d
+    }
+}
+
+/// A planned docking.
+pub struct DockingSolution {
+    /// Status of the winning SQP run.
+    pub status: SqpStatus,
+    /// Final time, s.
+    pub tf: f64,
+    /// The objective at the solution.
+    pub objective: f64,
+    /// Full decision vector `[boundary block, speed-law parameters]` (the user's law).
+    pub decision: Vec<f64>,
+    /// The speed law.
+    pub law: Quadratic<f64>,
+    /// The chaser's curves.
+    pub curves: DockingCurves<f64>,
+    /// Evaluation points of the final solve.
+    pub taus: Vec<f64>,
+    /// SQP iterations over all starts and rounds.
+    pub iterations: usize,
+    /// Starts run.
+    pub starts: usize,
+    /// The winning start.
+    pub best_start: usize,
+    /// Exchange rounds of the continuous mode.
+    pub refinements: usize,
+    /// Largest `|F_b,i|` at the evaluation points, N.
+    pub max_abs_force_nodes: [f64; 3],
+    /// Largest `|T_i|` at the evaluation points, N m.
+    pub max_abs_torque_nodes: [f64; 3],
+    /// Largest `|F_b,i|` of the continuous force, N.
+    pub max_abs_force_dense: [f64; 3],
+    /// Largest `|T_i|` of the continuous torque, N m.
+    pub max_abs_torque_dense: [f64; 3],
+    /// Largest relative violation of any constraint on the dense grid (0 within).
+    pub dense_violation: f64,
+    /// The problem (with the propagated target).
+    pub problem: DockingProblem,
+    /// The settings used.
+    pub settings: DockingSettings,
+}
+
+/// Plan a docking.
+pub fn solve(d: &Docking, s: &DockingSettings) -> Result<DockingSolution, TransferError> {
+    // the target's span from the model's own guess of t_f
+    if !(s.span_factor.is_finite() && s.span_factor >= 1.0) {
+        return Err(TransferError::Invalid(format!(
+            "span_factor must be at least 1, got {}",
+            s.span_factor
+        )));
+    }
+    let probe = DockingProblem::new(d, s.order, 1.0)?;
+    let mut span = s.span_factor / probe.hints().speed;
+    let (problem, p) = loop {
+        let problem = DockingProblem::new(d, s.order, span)?;
+        let p = plan(&problem, &s.plan)?;
+        // the target's motion is known only on its propagated span: a plan that ends
+        // later is planned again over a span twice its t_f
+        if p.tf <= problem.target().span() {
+            break (problem, p);
+        }
+        if !(p.tf.is_finite() && p.tf < 1e3 * span) {
+            return Err(TransferError::Invalid(format!(
+                "the plan's t_f ({} s) is far beyond the target's propagated span ({span} s)",
+                p.tf
+            )));
+        }
+        span = 2.0 * p.tf;
+    };
+    let law = p.law();
+    let curves = problem.curves(p.boundary(), &law)?;
+    let three = |v: &[f64]| [v[0], v[1], v[2]];
+    Ok(DockingSolution {
+        status: p.status.clone(),
+        tf: p.tf,
+        objective: p.objective,
+        law,
+        curves,
+        iterations: p.iterations,
+        starts: p.starts,
+        best_start: p.best_start,
+        refinements: p.refinements,
+        max_abs_force_nodes: three(&p.max_abs_controls_nodes[..3]),
+        max_abs_torque_nodes: three(&p.max_abs_controls_nodes[3..]),
+        max_abs_force_dense: three(&p.max_abs_controls_dense[..3]),
+        max_abs_torque_dense: three(&p.max_abs_controls_dense[3..]),
+        dense_violation: p.dense_violation,
+        decision: p.decision,
+        taus: p.taus,
+        problem,
+        settings: s.clone(),
+    })
+}
+
+/// The outcome of [`DockingSolution::verify`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct DockingCheck {
+    /// Distance between the two ports at `t_f`, flying the chaser's planned force and torque
+    /// and the target's torque-free motion forward, m.
+    pub port_position_error_m: f64,
+    /// Difference of the ports' velocities at `t_f`, m/s.
+    pub port_velocity_error_mps: f64,
+    /// Full mode: the angle between the chaser's attitude and the docked one, degrees.
+    pub attitude_error_deg: Option<f64>,
+    /// Full mode: the relative angular velocity, deg/s.
+    pub rate_error_degps: Option<f64>,
+    /// Largest relative excess over a force or torque bound on the checked samples.
+    pub bound_violation: f64,
+    /// Smallest distance from the target centre on the samples, m.
+    pub min_keep_out_distance_m: f64,
+    /// Whether the ports meet within 1e-6 of the start distance (and 1e-6 of the target's
+    /// port speed for the velocities), the attitude within 1e-5 deg and the rate within
+    /// 1e-6 of the target's, and every bound holds to 1e-6.
+    pub passed: bool,
+}
+
+/// `a x b`.
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+fn norm(a: [f64; 3]) -> f64 {
+    (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt()
+}
+
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+impl DockingSolution {
+    fn lambda(&self, tau: f64) -> [f64; 3] {
+        self.law.eval(tau.clamp(0.0, 1.0))
+    }
+
+    /// The chaser's attitude, body rate, position, velocity, body force and torque at `tau`.
+    #[allow(clippy::type_complexity)]
+    pub fn chaser(
+        &self,
+        tau: f64,
+    ) -> (Quat<f64>, [f64; 3], [f64; 3], [f64; 3], [f64; 3], [f64; 3]) {
+        let basis = self.problem.point(tau);
+        self.problem
+            .state(&self.curves, &basis, tau, self.lambda(tau))
+    }
+
+    /// The time at `tau`.
+    pub fn time(&self, tau: f64) -> f64 {
+        self.law.time(tau)
+    }
+
+    /// The trajectory at `taus`: the chaser's CW position and velocity, attitude and body
+    /// rate (states), its body force and torque, then the target's attitude and body rate
+    /// (the CSV's column order).
+    pub fn trajectory_at(&self, taus: &[f64]) -> Trajectory {
+        let mut tr = Trajectory {
+            t: vec![],
+            tau: vec![],
+            lambda: vec![],
+            state_names: [
+                "x", "y", "z", "vx", "vy", "vz", "q1", "q2", "q3", "q4", "wx", "wy", "wz",
+            ]
+            .map(String::from)
+            .to_vec(),
+            states: vec![],
+            control_names: [
+                "Fx", "Fy", "Fz", "Tx", "Ty", "Tz", "tq1", "tq2", "tq3", "tq4", "twx", "twy", "twz",
+            ]
+            .map(String::from)
+            .to_vec(),
+            controls: vec![],
+        };
+        for &tau in taus {
+            let (q, w, r, v, f, t) = self.chaser(tau);
+            let time = self.time(tau);
+            let (p, wt) = self.problem.target().state(time);
+            tr.t.push(time);
+            tr.tau.push(tau);
+            tr.lambda.push(self.lambda(tau)[0]);
+            let mut s: Vec<f64> = r.iter().chain(&v).copied().collect();
+            s.extend(q.to_array());
+            s.extend(w);
+            tr.states.push(s);
+            let mut u: Vec<f64> = f.iter().chain(&t).copied().collect();
+            u.extend(p.to_array());
+            u.extend(wt);
+            tr.controls.push(u);
+        }
+        tr
+    }
+
+    /// Sample at the evaluation points (`None`) or at `linspace(0, 1, samples)`.
+    pub fn trajectory(&self, samples: Option<usize>) -> Trajectory {
+        match samples {
+            Some(m) => self.trajectory_at(&linspace(m.max(2))),
+            None => self.trajectory_at(&self.taus),
+        }
+    }
+
+    /// Check the docking independently of the planner: the chaser's translation
+    /// (Clohessy-Wiltshire, the body force turned by the flown attitude) and rotation (Euler's
+    /// equations, with the frame's rotation where modelled) integrated forward under the planned
+    /// force and torque, in `tau` (Dormand-Prince, relative tolerance 1e-12), and the target's
+    /// torque-free motion integrated on its own to `t_f`; then the ports, attitudes and rates
+    /// compared, and the bounds and the keep-out distance sampled (4001 points and the
+    /// evaluation points in the continuous mode, the evaluation points in the paper's).
+    pub fn verify(&self) -> Result<DockingCheck, TransferError> {
+        let d = self.problem.docking();
+        let n = d.mean_motion;
+        let frame = |t: f64| {
+            let h = 0.5 * n * t;
+            Quat::new(0.0, 0.0, h.sin(), h.cos())
+        };
+        // chaser state: [r (3), v (3), q (4), w (3)]
+        let mut x0 = d.r0.to_vec();
+        x0.extend(d.v0);
+        x0.extend(d.q0.to_array());
+        x0.extend(d.w0);
+        let tol = Tolerances {
+            rtol: 1e-12,
+            atol: 1e-14,
+            max_steps: 2_000_000,
+        };
+        let x = integrate(
+            |tau, x, dx| {
+                let tau = tau.clamp(0.0, 1.0);
+                let (_, _, _, _, f_b, torque) = self.chaser(tau);
+                let lam = self.lambda(tau)[0];
+                let q = Quat::new(x[6], x[7], x[8], x[9]);
+                let q = q * (1.0 / q.norm_sq().sqrt());
+                // the body force in the CW frame (through the inertial frame when modelled)
+                let mut f = q.rotate(f_b);
+                if d.frame_rotation {
+                    f = frame(self.time(tau)).conj().rotate(f);
+                }
+                let (r, v) = ([x[0], x[1], x[2]], [x[3], x[4], x[5]]);
+                dx[0] = v[0];
+                dx[1] = v[1];
+                dx[2] = v[2];
+                dx[3] = 3.0 * n * n * r[0] + 2.0 * n * v[1] + f[0] / d.mass;
+                dx[4] = -2.0 * n * v[0] + f[1] / d.mass;
+                dx[5] = -n * n * r[2] + f[2] / d.mass;
+                let mut att = [0.0; 7];
+                d.chaser_body.state_derivative(&x[6..], torque, &mut att);
+                dx[6..].copy_from_slice(&att);
+                for v in dx.iter_mut() {
+                    *v /= lam;
+                }
+            },
+            0.0,
+            &x0,
+            1.0,
+            tol,
+        )?;
+        // the target on its own
+        let mut y0 = d.target_q0.to_array().to_vec();
+        y0.extend(d.target_w0);
+        let y = integrate(
+            |_, y, dy| d.target_body.state_derivative(y, [0.0; 3], dy),
+            0.0,
+            &y0,
+            self.tf,
+            tol,
+        )?;
+        let p = Quat::new(y[0], y[1], y[2], y[3]);
+        let p = p * (1.0 / p.norm_sq().sqrt());
+        let wt = [y[4], y[5], y[6]];
+        let q = Quat::new(x[6], x[7], x[8], x[9]);
+        let q = q * (1.0 / q.norm_sq().sqrt());
+        let wc = [x[10], x[11], x[12]];
+        let (r, v) = ([x[0], x[1], x[2]], [x[3], x[4], x[5]]);
+        // ports and their velocities, inertial then (with the frame's rotation) in CW
+        let (pt, pc) = (p.rotate(d.target_port), q.rotate(d.chaser_port));
+        let (wt_w, wc_w) = (p.rotate(wt), q.rotate(wc));
+        let (mut port_t, mut port_t_v) = (pt, cross(wt_w, pt));
+        let (mut off_c, mut off_c_v) = (pc, cross(wc_w, pc));
+        if d.frame_rotation {
+            let f = frame(self.tf).conj();
+            let nz = [0.0, 0.0, n];
+            port_t = f.rotate(pt);
+            port_t_v = sub(f.rotate(port_t_v), cross(nz, port_t));
+            off_c = f.rotate(pc);
+            off_c_v = sub(f.rotate(off_c_v), cross(nz, off_c));
+        }
+        let port_c: [f64; 3] = std::array::from_fn(|i| r[i] + off_c[i]);
+        let port_c_v: [f64; 3] = std::array::from_fn(|i| v[i] + off_c_v[i]);
+        let port_position_error_m = norm(sub(port_c, port_t));
+        let port_velocity_error_mps = norm(sub(port_c_v, port_t_v));
+        let (attitude_error_deg, rate_error_degps) = match d.mode {
+            DockingMode::Full { q_dock } => (
+                Some(attitude_error_deg(q, p * q_dock)),
+                Some(norm(sub(wc_w, wt_w)).to_degrees()),
+            ),
+            DockingMode::Port { .. } => (None, None),
+        };
+        let taus = match self.settings.plan.feasibility {
+            Feasibility::Continuous => {
+                let mut t = linspace(4001);
+                t.extend(&self.taus);
+                t.sort_by(|a, b| a.total_cmp(b));
+                t.dedup();
+                t
+            }
+            Feasibility::Points => self.taus.clone(),
+        };
+        let (mut bound_violation, mut min_d) = (0.0f64, f64::INFINITY);
+        for &tau in &taus {
+            let (_, _, r, _, f, t) = self.chaser(tau);
+            for i in 0..3 {
+                bound_violation = bound_violation.max(f[i].abs() / d.force_max[i] - 1.0);
+                let (lo, hi) = (d.torque_bounds.min[i], d.torque_bounds.max[i]);
+                bound_violation = bound_violation.max((t[i] - hi) / hi).max((lo - t[i]) / -lo);
+            }
+            let dist = norm(r);
+            min_d = min_d.min(dist);
+            if let Some(k) = d.keep_out_radius {
+                bound_violation = bound_violation.max(1.0 - dist / k);
+            }
+        }
+        let length = norm(d.r0).max(1.0);
+        let speed = norm(port_t_v).max(length / self.tf);
+        let rate = norm(wt_w).max(1e-6);
+        let passed = port_position_error_m <= 1e-6 * length
+            && port_velocity_error_mps <= 1e-6 * speed
+            && attitude_error_deg.is_none_or(|a| a <= 1e-5)
+            && rate_error_degps.is_none_or(|w| w.to_radians() <= 1e-6 * rate)
+            && bound_violation <= 1e-6;
+        Ok(DockingCheck {
+            port_position_error_m,
+            port_velocity_error_mps,
+            attitude_error_deg,
+            rate_error_degps,
+            bound_violation,
+            min_keep_out_distance_m: min_d,
+            passed,
+        })
+    }
+}

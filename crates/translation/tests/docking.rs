@@ -1,0 +1,197 @@
+//! Docking with a tumbling target: the case of the literature in both modes and with the
+//! frame's rotation, flown forward by an independent integration; random geometries either
+//! verify or fail with a status that says so; bad input is a typed error.
+use attitude::{Quat, RigidBody, TorqueBounds};
+use solvers::idvd::PlanSettings;
+use translation::docking::{
+    default_plan, solve, Docking, DockingMode, DockingSettings, DockingSolution,
+};
+use translation::TransferError;
+
+/// The case of Boyarko, Yakimenko & Romano (2011) as posed in the docking issue: circular orbit
+/// a = 7071 km, 100 kg chaser with 0.1 N per body axis and 1 N m per axis, both bodies
+/// diag(1000, 2000, 1000) kg m^2, ports (0, 1.01, 0) m, keep-out 2 m, chaser from (0, -10, 0) m
+/// at rest, target tumbling at (0, 0.0349, 0.017453) rad/s.
+fn literature(mode: DockingMode) -> Docking {
+    let n = (3.986e14f64 / 7071e3f64.powi(3)).sqrt();
+    let body = RigidBody::principal([1000.0, 2000.0, 1000.0]).unwrap();
+    Docking {
+        mean_motion: n,
+        mass: 100.0,
+        chaser_body: body,
+        force_max: [0.1; 3],
+        torque_bounds: TorqueBounds::symmetric([1.0; 3]).unwrap(),
+        chaser_port: [0.0, 1.01, 0.0],
+        r0: [0.0, -10.0, 0.0],
+        v0: [0.0; 3],
+        q0: Quat::identity(),
+        w0: [0.0; 3],
+        target_body: body,
+        target_q0: Quat::unit([0.05, 0.0, 0.0, (1.0f64 - 0.05 * 0.05).sqrt()], "p0").unwrap(),
+        target_w0: [0.0, 0.0349, 0.017453],
+        target_port: [0.0, 1.01, 0.0],
+        mode,
+        keep_out_radius: Some(2.0),
+        frame_rotation: false,
+    }
+}
+
+const Q_DOCK: [f64; 4] = [0.0, 0.0, 1.0, 0.0];
+
+fn settings(order: usize, points: usize) -> DockingSettings {
+    DockingSettings {
+        order,
+        plan: PlanSettings {
+            points,
+            ..default_plan()
+        },
+        ..DockingSettings::default()
+    }
+}
+
+fn full() -> DockingMode {
+    DockingMode::Full {
+        q_dock: Quat::new(Q_DOCK[0], Q_DOCK[1], Q_DOCK[2], Q_DOCK[3]),
+    }
+}
+
+/// Converged, and flown forward: the ports within 1 cm and 1 mm/s, (full mode) the attitude
+/// within 0.1 deg and the relative rate within 0.01 deg/s, the continuous force and torque
+/// within their bounds and the path outside the keep-out sphere.
+fn assert_docks(d: &Docking, sol: &DockingSolution) {
+    assert!(sol.status.is_converged(), "{:?}", sol.status);
+    let c = sol.verify().unwrap();
+    assert!(c.passed, "{c:?}");
+    assert!(c.port_position_error_m < 0.01, "{c:?}");
+    assert!(c.port_velocity_error_mps < 1e-3, "{c:?}");
+    if let DockingMode::Full { .. } = d.mode {
+        assert!(c.attitude_error_deg.unwrap() < 0.1, "{c:?}");
+        assert!(c.rate_error_degps.unwrap() < 0.01, "{c:?}");
+    }
+    for i in 0..3 {
+        assert!(sol.max_abs_force_dense[i] <= d.force_max[i] * (1.0 + 1e-6));
+        assert!(sol.max_abs_torque_dense[i] <= d.torque_bounds.max[i] * (1.0 + 1e-6));
+    }
+    assert!(c.min_keep_out_distance_m >= 2.0 * (1.0 - 1e-6), "{c:?}");
+    assert!(sol.tf > 0.0 && sol.tf.is_finite());
+}
+
+#[test]
+fn the_literature_case_docks_in_full_mode() {
+    let d = literature(full());
+    let sol = solve(&d, &settings(5, 25)).unwrap();
+    assert_docks(&d, &sol);
+    // the bang-bang bounds: a tenth of a newton over 100 kg covers the ~8 m in no less than
+    // 2 sqrt(8 / 1e-3) s
+    assert!(sol.tf > 2.0 * (8.0f64 / 1e-3).sqrt(), "t_f {}", sol.tf);
+}
+
+#[test]
+fn the_port_mode_docks_no_later_than_the_full_mode() {
+    let s = settings(5, 25);
+    let full_sol = solve(&literature(full()), &s).unwrap();
+    let d = literature(DockingMode::Port {
+        q_dock: full().q_dock(),
+    });
+    let sol = solve(&d, &s).unwrap();
+    assert_docks(&d, &sol);
+    // the port mode relaxes the full mode's end conditions
+    assert!(sol.tf < full_sol.tf, "port {} full {}", sol.tf, full_sol.tf);
+}
+
+#[test]
+fn the_exact_model_with_the_frame_rotation_docks() {
+    let mut d = literature(full());
+    d.frame_rotation = true;
+    let sol = solve(&d, &settings(5, 25)).unwrap();
+    assert_docks(&d, &sol);
+}
+
+/// A small generator for reproducible random geometries.
+struct SplitMix(u64);
+
+impl SplitMix {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    fn unit_vector(&mut self) -> [f64; 3] {
+        let z = 2.0 * self.next() - 1.0;
+        let phi = 2.0 * std::f64::consts::PI * self.next();
+        let s = (1.0 - z * z).sqrt();
+        [s * phi.cos(), s * phi.sin(), z]
+    }
+
+    fn quaternion(&mut self) -> Quat<f64> {
+        let a = self.unit_vector();
+        let h = std::f64::consts::PI * self.next();
+        Quat::new(a[0] * h.sin(), a[1] * h.sin(), a[2] * h.sin(), h.cos())
+    }
+}
+
+/// Random starts 5-15 m from the target, random attitudes of both bodies, target rates up to
+/// 3 deg/s, both modes: a plan reported as converged flies to the port; the others say why.
+#[test]
+fn random_geometries_dock_or_say_why() {
+    let mut g = SplitMix(7);
+    let mut verified = 0;
+    let cases = 8;
+    for case in 0..cases {
+        let dist = 5.0 + 10.0 * g.next();
+        let dir = g.unit_vector();
+        let rate = 3f64.to_radians() * g.next();
+        let axis = g.unit_vector();
+        let mode = if case % 2 == 0 {
+            full()
+        } else {
+            DockingMode::Port {
+                q_dock: full().q_dock(),
+            }
+        };
+        let d = Docking {
+            r0: dir.map(|x| dist * x),
+            q0: g.quaternion(),
+            target_q0: g.quaternion(),
+            target_w0: axis.map(|x| rate * x),
+            ..literature(mode)
+        };
+        match solve(&d, &settings(5, 25)) {
+            Ok(sol) if sol.status.is_converged() => {
+                let c = sol.verify().unwrap();
+                assert!(c.passed, "case {case}: converged but {c:?}");
+                assert_docks(&d, &sol);
+                verified += 1;
+            }
+            Ok(sol) => eprintln!("case {case}: {:?} (t_f {})", sol.status, sol.tf),
+            Err(e) => eprintln!("case {case}: {e}"),
+        }
+    }
+    // (the port mode's free final attitude leaves some of these at the iteration limit with
+    // a feasible, verified trajectory whose optimality is not proven: reported as such)
+    assert!(verified >= 6, "{verified} of {cases} verified");
+}
+
+#[test]
+fn bad_input_is_a_typed_error() {
+    let mut d = literature(full());
+    d.mass = -1.0;
+    assert!(
+        matches!(solve(&d, &settings(5, 25)), Err(TransferError::Invalid(m)) if m.contains("mass"))
+    );
+    let mut d = literature(full());
+    d.r0 = [0.0, -1.5, 0.0];
+    assert!(
+        matches!(solve(&d, &settings(5, 25)), Err(TransferError::Invalid(m)) if m.contains("r0"))
+    );
+    let d = literature(full());
+    assert!(
+        matches!(solve(&d, &settings(6, 25)), Err(TransferError::Invalid(m)) if m.contains("order"))
+    );
+    let mut s = settings(5, 25);
+    s.span_factor = 0.5;
+    assert!(matches!(solve(&d, &s), Err(TransferError::Invalid(m)) if m.contains("span_factor")));
+}
