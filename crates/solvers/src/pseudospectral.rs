@@ -67,7 +67,8 @@ macro_rules! dispatch {
             9..=10 => $self.$f::<10>($($arg),*),
             11..=12 => $self.$f::<12>($($arg),*),
             13..=16 => $self.$f::<16>($($arg),*),
-            _ => $self.$f::<24>($($arg),*),
+            17..=24 => $self.$f::<24>($($arg),*),
+            _ => $self.$f::<32>($($arg),*),
         }
     };
 }
@@ -91,7 +92,7 @@ enum Support {
 }
 
 /// The largest `state_dim + control_dim` the per-node dual numbers are instantiated for.
-pub const MAX_NODE_DIM: usize = 24;
+pub const MAX_NODE_DIM: usize = 32;
 
 /// The transcribed NLP of a minimum-time problem.
 #[derive(Debug, Clone)]

@@ -195,3 +195,29 @@ fn bad_input_is_a_typed_error() {
     s.span_factor = 0.5;
     assert!(matches!(solve(&d, &s), Err(TransferError::Invalid(m)) if m.contains("span_factor")));
 }
+
+/// The pseudospectral docking (few nodes, to stay quick) from the IDVD plan: its Lagrange
+/// controls fly to the port, and it docks earlier than the IDVD plan, whose curves are
+/// smooth where the optimum is bang-bang.
+#[test]
+fn the_pseudospectral_docking_flies_and_bounds_the_plan_from_below() {
+    use translation::docking::reference::{solve_reference, verify_reference, ReferenceSettings};
+    let d = literature(full());
+    let sol = solve(&d, &settings(5, 25)).unwrap();
+    let rs = ReferenceSettings {
+        nodes: 24,
+        coarse_nodes: None,
+        sqp: solvers::SparseSqpSettings::default().max_iter(150),
+        ..ReferenceSettings::default()
+    };
+    let r = solve_reference(&sol, &rs).unwrap();
+    let v = verify_reference(&d, &r).unwrap();
+    assert!(v.passed, "{v:?}");
+    assert!(r.tf < sol.tf, "pseudospectral {} IDVD {}", r.tf, sol.tf);
+    assert!(
+        r.tf > 0.8 * sol.tf,
+        "pseudospectral {} IDVD {}",
+        r.tf,
+        sol.tf
+    );
+}

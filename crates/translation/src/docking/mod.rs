@@ -18,6 +18,7 @@
 //! is the exact model: attitudes inertial, the CW frame turning at `n` about its z axis.
 mod model;
 mod plan;
+pub mod reference;
 mod target;
 
 pub use model::{DockingCurves, DockingProblem, MAX_ORDER};
