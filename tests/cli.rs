@@ -368,3 +368,117 @@ fn a_translation_pseudospectral_spec_reports_the_optimum_from_its_idvd_start() {
     );
     assert!(tf < warm && tf > 0.9 * warm, "{tf} vs {warm}");
 }
+
+#[test]
+fn a_docking_spec_docks_and_reports_the_ports() {
+    let (csv, json) = (tmp("dock.csv"), tmp("dock.json"));
+    let out = idvd()
+        .args([
+            "solve",
+            "examples/docking.toml",
+            "--csv",
+            csv.to_str().unwrap(),
+            "--json",
+            json.to_str().unwrap(),
+            "--samples",
+            "2001",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(s["status"], "Converged");
+    assert_eq!(s["verified"], true);
+    for key in [
+        "port_position_error_m",
+        "port_velocity_error_mps",
+        "attitude_error_deg",
+        "rate_error_degps",
+        "max_abs_force_dense",
+        "max_abs_torque_dense",
+        "min_keep_out_distance_m",
+    ] {
+        assert!(s.get(key).is_some(), "missing {key}");
+    }
+    assert!(s["port_position_error_m"].as_f64().unwrap() < 0.01);
+    assert!(s["attitude_error_deg"].as_f64().unwrap() < 0.1);
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "t,tau,lambda,x,y,z,vx,vy,vz,q1,q2,q3,q4,wx,wy,wz,Fx,Fy,Fz,Tx,Ty,Tz,tq1,tq2,tq3,tq4,twx,twy,twz"
+    );
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), 2001);
+    // the CSV's own torque, flown from its first row, reaches the attitude of its last
+    // (piecewise-linear interpolation of 2001 samples: a coarse but independent check)
+    let body = idvd::attitude::RigidBody::principal([1000.0, 2000.0, 1000.0]).unwrap();
+    let att: Vec<Vec<f64>> = rows
+        .iter()
+        .map(|r| {
+            let mut v = vec![r[0], r[1], r[2]];
+            v.extend(&r[9..16]);
+            v.extend(&r[19..22]);
+            v
+        })
+        .collect();
+    let x = fly_csv(&body, &att, [10, 11, 12]);
+    let last = &rows.last().unwrap()[9..13];
+    let dot: f64 = (0..4).map(|i| x[i] * last[i]).sum();
+    assert!(
+        2.0 * dot.abs().min(1.0).acos().to_degrees() < 0.1,
+        "{x:?} vs {last:?}"
+    );
+    // forces and torques within their bounds, outside the keep-out sphere, on every sample
+    for r in &rows {
+        assert!(
+            r[16..19].iter().all(|f| f.abs() <= 0.1 * (1.0 + 1e-6)),
+            "{r:?}"
+        );
+        assert!(r[19..22].iter().all(|t| t.abs() <= 1.0 + 1e-6), "{r:?}");
+        let d = (r[3] * r[3] + r[4] * r[4] + r[5] * r[5]).sqrt();
+        assert!(d >= 2.0 * (1.0 - 1e-6), "{d}");
+    }
+    // bad docking keys name the key
+    let spec = tmp("dock_bad.toml");
+    let good = std::fs::read_to_string("examples/docking.toml").unwrap();
+    for (from, to, key) in [
+        ("mass = 100.0", "mass = -1.0", "chaser.mass"),
+        ("a = 7071e3", "a = 7.071", "orbit.a"),
+        (
+            "r0 = [0.0, -10.0, 0.0]",
+            "r0 = [0.0, -1.5, 0.0]",
+            "chaser.r0",
+        ),
+        ("mode = \"full\"", "mode = \"both\"", "docking.mode"),
+        (
+            "q_dock = [0.0, 0.0, 1.0, 0.0]",
+            "q_dock = [0.0, 0.0, 2.0, 0.0]",
+            "docking.q_dock",
+        ),
+        (
+            "port = [0.0, 1.01, 0.0]              # m, body frame",
+            "port = [0.0, 1.01]",
+            "chaser.port",
+        ),
+        ("order = 5", "order = 5\nnodes = 20", "method.nodes"),
+        ("order = 5", "order = 11", "method.order"),
+        ("[target]", "[target]\nmass = 3.0", "target.mass"),
+    ] {
+        std::fs::write(&spec, good.replace(from, to)).unwrap();
+        let out = idvd()
+            .args(["solve", spec.to_str().unwrap()])
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "{to}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(key), "{to}: {err}");
+    }
+}

@@ -7,6 +7,7 @@
 //! option or an output that cannot be written. Outputs are checked before any work and
 //! written atomically: a failed run leaves no partial set of files.
 pub mod campaign;
+pub mod docking;
 pub mod output;
 pub mod reader;
 pub mod reproduce;
@@ -199,6 +200,19 @@ fn solve_cmd(
             short_list(&round(nodes)),
             short_list(&round(dense)),
         );
+        if let (Some(d), Some(f)) = (&s.docking, s.max_abs_force_dense) {
+            println!(
+                "  docked in the forward flight: ports {:.1e} m, {:.1e} m/s apart{}; max|F| dense {}; closest approach {:.4} m",
+                d.port_position_error_m,
+                d.port_velocity_error_mps,
+                match (d.attitude_error_deg, d.rate_error_degps) {
+                    (Some(a), Some(w)) => format!("; attitude {a:.1e} deg, rate {w:.1e} deg/s off"),
+                    _ => String::new(),
+                },
+                short_list(&round(f)),
+                d.min_keep_out_distance_m,
+            );
+        }
     }
     if !s.converged {
         let check = serde_json::to_string(&s.verification).unwrap_or_default();

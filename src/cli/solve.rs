@@ -10,6 +10,8 @@ use serde::Serialize;
 use solvers::Iteration;
 use std::io::Write;
 use std::time::Instant;
+use translation::docking::reference::{ReferenceCheck as DockingReferenceCheck, ReferenceDocking};
+use translation::docking::{DockingCheck, DockingSolution};
 use translation::reference::{
     solve_reference, verify_reference, ReferenceCheck, ReferenceTransfer,
 };
@@ -53,6 +55,28 @@ pub enum Check {
     Transfer(TransferCheck),
     /// Translation, pseudospectral: the Lagrange forces flown forward.
     TransferReference(ReferenceCheck),
+    /// Docking: chaser and target flown forward, the bounds and the keep-out sphere on
+    /// samples.
+    Docking(DockingCheck),
+    /// Docking, pseudospectral: the Lagrange forces and torques flown forward.
+    DockingReference(DockingReferenceCheck),
+}
+
+/// The docking's numbers at the top of the summary.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct DockingReport {
+    /// Distance between the two ports at `t_f` in the forward flight, m.
+    pub port_position_error_m: f64,
+    /// Difference of the ports' velocities, m/s.
+    pub port_velocity_error_mps: f64,
+    /// Full mode: the angle between the chaser's attitude and the docked one, degrees.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub attitude_error_deg: Option<f64>,
+    /// Full mode: the relative angular velocity, deg/s.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rate_error_degps: Option<f64>,
+    /// Smallest distance from the target centre on the samples, m.
+    pub min_keep_out_distance_m: f64,
 }
 
 /// The JSON summary of `idvd solve`.
@@ -112,6 +136,9 @@ pub struct Summary {
     /// without a keep-out sphere).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub min_keep_out_distance: Option<f64>,
+    /// Docking: the ports, attitudes and rates of the forward flight.
+    #[serde(flatten)]
+    pub docking: Option<DockingReport>,
     /// Largest relative excess of the continuous torque over its bounds (0 within).
     pub dense_violation: f64,
     /// Full decision vector `[start derivs, end derivs, speed-law params]`.
@@ -173,6 +200,28 @@ impl Check {
                 v.extend(c.min_keep_out_distance);
                 v
             }
+            Check::Docking(c) => {
+                let mut v = vec![
+                    c.port_position_error_m,
+                    c.port_velocity_error_mps,
+                    c.bound_violation,
+                    c.min_keep_out_distance_m,
+                ];
+                v.extend(c.attitude_error_deg);
+                v.extend(c.rate_error_degps);
+                v
+            }
+            Check::DockingReference(c) => {
+                let mut v = vec![
+                    c.lagrange_overshoot,
+                    c.port_position_error_m,
+                    c.port_velocity_error_mps,
+                    c.min_keep_out_distance_m,
+                ];
+                v.extend(c.attitude_error_deg);
+                v.extend(c.rate_error_degps);
+                v
+            }
         }
     }
 }
@@ -204,12 +253,14 @@ impl Summary {
 }
 
 /// How the trajectory table is sampled.
-enum Rows {
+pub(super) enum Rows {
     Slew(Box<SlewSolution>),
     Eigenaxis(Box<EigenaxisSlew>, usize),
     Reference(Box<ReferenceSolution>),
     Transfer(Box<TransferSolution>),
     TransferReference(Box<(ReferenceTransfer, Transfer)>),
+    Docking(Box<DockingSolution>),
+    DockingReference(Box<ReferenceDocking>),
 }
 
 /// A solved spec: the summary and the trajectory to tabulate.
@@ -223,6 +274,11 @@ pub struct Outcome {
 const CHUNK: usize = 4096;
 
 impl Outcome {
+    /// A summary and its rows.
+    pub(super) fn new(summary: Summary, rows: Rows) -> Self {
+        Self { summary, rows }
+    }
+
     /// The trajectory at its natural rows (evaluation points, or `t = 0`, the nodes and
     /// `t_f`) or at `samples` equally spaced `tau`.
     pub fn trajectory(&self, samples: Option<usize>) -> Result<Trajectory, CliError> {
@@ -234,6 +290,8 @@ impl Outcome {
                 Rows::Reference(r) => Ok(node_table(r)),
                 Rows::Transfer(t) => Ok(t.trajectory(None)),
                 Rows::TransferReference(b) => Ok(b.0.table(&b.1, &b.0.node_times())),
+                Rows::Docking(d) => Ok(d.trajectory(None)),
+                Rows::DockingReference(r) => Ok(r.table(&r.node_times())),
             },
         }
     }
@@ -249,6 +307,11 @@ impl Outcome {
             Rows::TransferReference(b) => {
                 let times: Vec<f64> = taus.iter().map(|&u| u * b.0.tf).collect();
                 Ok(b.0.table(&b.1, &times))
+            }
+            Rows::Docking(d) => Ok(d.trajectory_at(taus)),
+            Rows::DockingReference(r) => {
+                let times: Vec<f64> = taus.iter().map(|&u| u * r.tf).collect();
+                Ok(r.table(&times))
             }
         }
     }
@@ -294,7 +357,7 @@ impl Outcome {
     }
 }
 
-fn failed(e: impl std::fmt::Display) -> CliError {
+pub(super) fn failed(e: impl std::fmt::Display) -> CliError {
     CliError::Failed(e.to_string())
 }
 
@@ -313,7 +376,10 @@ pub fn median(v: &[f64]) -> f64 {
 }
 
 /// Run `f` `repeat` times; the last result and every run's time.
-fn timed<R, E>(repeat: usize, mut f: impl FnMut() -> Result<R, E>) -> Result<(R, Vec<f64>), E> {
+pub(super) fn timed<R, E>(
+    repeat: usize,
+    mut f: impl FnMut() -> Result<R, E>,
+) -> Result<(R, Vec<f64>), E> {
     let mut times = Vec::with_capacity(repeat);
     let mut last = None;
     for _ in 0..repeat.max(1) {
@@ -331,6 +397,7 @@ pub fn run(spec: &Spec, opts: &SolveOptions) -> Result<Outcome, CliError> {
     match spec {
         Spec::Attitude(a) => run_attitude(a, opts),
         Spec::Translation(t) => run_translation(t, opts),
+        Spec::Docking(d) => super::docking::run(d, opts),
     }
 }
 
@@ -382,6 +449,7 @@ fn run_attitude(spec: &AttitudeSpec, opts: &SolveOptions) -> Result<Outcome, Cli
                     max_abs_force_dense: None,
                     max_force_norm_dense: None,
                     min_keep_out_distance: None,
+                    docking: None,
                     dense_violation: check.bound_violation,
                     decision: vec![slew.angle, slew.accel],
                     evaluation_points: *points,
@@ -441,6 +509,7 @@ fn run_translation(spec: &TranslationSpec, opts: &SolveOptions) -> Result<Outcom
             max_abs_force_dense: Some(sol.max_abs_force_dense),
             max_force_norm_dense: Some(check.max_force_norm),
             min_keep_out_distance: check.min_keep_out_distance,
+            docking: None,
             dense_violation: sol.dense_violation,
             decision: sol.decision.clone(),
             evaluation_points: sol.taus.len(),
@@ -513,6 +582,7 @@ fn transfer_reference(
             max_abs_force_dense: Some([dm[0], dm[1], dm[2]]),
             max_force_norm_dense: Some(norm),
             min_keep_out_distance: v.min_keep_out_distance,
+            docking: None,
             dense_violation: v.lagrange_overshoot.max(0.0),
             decision: vec![r.tf],
             evaluation_points: r.trajectory.node_t.len(),
@@ -563,6 +633,7 @@ fn idvd_summary(
         max_abs_force_dense: None,
         max_force_norm_dense: None,
         min_keep_out_distance: None,
+        docking: None,
         dense_violation: sol.dense_violation,
         decision: sol.decision.clone(),
         evaluation_points: sol.taus.len(),
@@ -715,6 +786,7 @@ fn pseudospectral(
             max_abs_force_dense: None,
             max_force_norm_dense: None,
             min_keep_out_distance: None,
+            docking: None,
             dense_violation: v.lagrange_overshoot.max(0.0),
             decision: vec![sol.tf],
             evaluation_points: sol.trajectory.node_t.len(),

@@ -1,6 +1,7 @@
 //! The `idvd solve` specification (TOML), validated key by key into a maneuver and a
 //! method. Every error names the key at fault; nothing the user wrote is changed or
 //! ignored: keys that do not apply to the chosen method are errors too.
+use super::docking::DockingSpec;
 use super::reader::{err, parse_toml, short, short_list, Section, SpecError, VectorOrMatrix};
 use attitude::slew::{Feasibility, Maneuver, Pin, SlewSettings, MAX_ORDER};
 use attitude::time_optimal::ReferenceSettings;
@@ -37,6 +38,8 @@ pub enum Spec {
     Attitude(Box<AttitudeSpec>),
     /// `model = "translation"`: a point-mass transfer.
     Translation(Box<TranslationSpec>),
+    /// `model = "docking"`: a 6-DOF chaser docking with a tumbling target.
+    Docking(Box<DockingSpec>),
 }
 
 /// A translation spec: `[vehicle]`, `[dynamics]`, `[boundary]`, `[keep_out]`, `[method]`.
@@ -135,8 +138,12 @@ impl Spec {
             &root,
             &root.keys().map(|k| k.as_str()).collect::<Vec<_>>(),
         )?
-        .choice("model", &["attitude", "translation"])?
+        .choice("model", &["attitude", "translation", "docking"])?
         .unwrap_or("attitude");
+        if model == "docking" {
+            let top = Section::new("", &root, super::docking::ROOT_KEYS)?;
+            return super::docking::docking_spec(&top).map(|d| Spec::Docking(Box::new(d)));
+        }
         if model == "translation" {
             let top = Section::new("", &root, TRANSLATION_ROOT_KEYS)?;
             return translation_spec(&top).map(|t| Spec::Translation(Box::new(t)));
@@ -257,8 +264,9 @@ fn not_applicable(
     Ok(())
 }
 
-/// `[body]`: the rigid body and its torque bounds, within the ranges the numerics carry.
-fn body(s: &Section) -> Result<(RigidBody, TorqueBounds), SpecError> {
+/// `inertia` of a section: principal moments or a full symmetric matrix, positive definite,
+/// within the ranges the numerics carry.
+pub(super) fn inertia(s: &Section) -> Result<RigidBody, SpecError> {
     let ik = s.key("inertia");
     let inertia = s
         .vector_or_matrix("inertia")?
@@ -285,6 +293,13 @@ fn body(s: &Section) -> Result<(RigidBody, TorqueBounds), SpecError> {
         .iter()
         .fold((f64::INFINITY, 0.0f64), |(a, b), &x| (a.min(x), b.max(x)));
     in_range(&ik, "principal moments", lo, hi)?;
+    Ok(body)
+}
+
+/// `[body]`: the rigid body and its torque bounds, within the ranges the numerics carry.
+pub(super) fn body(s: &Section) -> Result<(RigidBody, TorqueBounds), SpecError> {
+    let body = inertia(s)?;
+    let matrix = body.inertia();
     let tmax = s.vector_req::<3>("torque_max")?;
     if tmax.iter().any(|&v| v <= 0.0) {
         return Err(err(
@@ -364,12 +379,12 @@ const DEFAULT_POINTS: usize = 100;
 
 /// The generic planner's keys of `[method]`, for a model whose curves have the given
 /// order limits.
-struct PlannerKeys {
-    order: usize,
-    plan: PlanSettings,
+pub(super) struct PlannerKeys {
+    pub(super) order: usize,
+    pub(super) plan: PlanSettings,
 }
 
-fn planner_keys(m: &Section, max_order: usize) -> Result<PlannerKeys, SpecError> {
+pub(super) fn planner_keys(m: &Section, max_order: usize) -> Result<PlannerKeys, SpecError> {
     let d = PlanSettings::default();
     let speed_law = match m.choice("speed_law", &["eq20", "eq36", "eq20-cone"])? {
         Some(s) => SpeedLawKind::parse(s).ok_or_else(|| err(&m.key("speed_law"), "unknown"))?,

@@ -1,0 +1,461 @@
+//! `model = "docking"` on the command line: the spec's tables `[orbit]`, `[chaser]`,
+//! `[target]`, `[docking]` and `[method]`, validated key by key, and the solve with its check.
+use super::reader::{err, short, short_list, Section, SpecError};
+use super::solve::{
+    failed, median, timed, Check, DockingReport, Outcome, Rows, SolveOptions, Summary,
+};
+use super::spec::{
+    body, inertia, planner_keys, MAX_ITER, MAX_MEAN_MOTION, MAX_NODES, MAX_RATE, MIN_NODES,
+    TIME_SCALE, TRANSLATION_MAGNITUDE,
+};
+use super::CliError;
+use attitude::Quat;
+use flatness_core::problem::FlatProblem;
+use flatness_core::SpeedLaw;
+use translation::docking::reference::{solve_reference, verify_reference, ReferenceSettings};
+use translation::docking::{
+    default_plan, solve, Docking, DockingMode, DockingProblem, DockingSettings, MAX_ORDER,
+};
+
+/// A docking spec.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DockingSpec {
+    /// The docking.
+    pub docking: Docking,
+    /// The IDVD settings (for `name = "pseudospectral"`: of its warm start).
+    pub settings: DockingSettings,
+    /// `name = "pseudospectral"`: the true minimum-time docking's settings.
+    pub reference: Option<ReferenceSettings>,
+}
+
+/// The root keys of a docking spec.
+pub const ROOT_KEYS: &[&str] = &["model", "orbit", "chaser", "target", "docking", "method"];
+const ORBIT_KEYS: &[&str] = &["mu", "a"];
+const CHASER_KEYS: &[&str] = &[
+    "mass",
+    "inertia",
+    "force_max",
+    "torque_max",
+    "torque_min",
+    "port",
+    "r0",
+    "v0",
+    "q0",
+    "w0",
+];
+const TARGET_KEYS: &[&str] = &["inertia", "q0", "w0", "port"];
+const DOCKING_KEYS: &[&str] = &["mode", "q_dock", "keep_out_radius", "frame_rotation"];
+const IDVD_KEYS: &[&str] = &[
+    "order",
+    "points",
+    "speed_law",
+    "feasibility",
+    "starts",
+    "polish",
+    "seed",
+    "objective",
+    "tf",
+    "effort_weight",
+];
+const PS_KEYS: &[&str] = &["nodes", "collocation", "coarse_nodes", "max_iter"];
+/// Largest port offset and start distance, m.
+const MAX_LENGTH: f64 = 1e6;
+
+/// A unit quaternion (scalar last) of a section.
+fn unit(s: &Section, k: &'static str, required: bool) -> Result<Option<Quat<f64>>, SpecError> {
+    let v = if required {
+        Some(s.vector_req::<4>(k)?)
+    } else {
+        s.vector::<4>(k)?
+    };
+    v.map(|v| Quat::unit(v, k).map_err(|e| err(&s.key(k), e)))
+        .transpose()
+}
+
+/// A length vector (m) of a section.
+fn length(s: &Section, k: &str, required: bool) -> Result<[f64; 3], SpecError> {
+    let v = if required {
+        s.vector_req::<3>(k)?
+    } else {
+        s.vector::<3>(k)?.unwrap_or([0.0; 3])
+    };
+    if v.iter().any(|x| x.abs() > MAX_LENGTH) {
+        return Err(err(
+            &s.key(k),
+            format!(
+                "components above {} m are not supported, got {}",
+                short(MAX_LENGTH),
+                short_list(&v)
+            ),
+        ));
+    }
+    Ok(v)
+}
+
+/// A body rate (rad/s) of a section.
+fn rate(s: &Section, k: &str) -> Result<[f64; 3], SpecError> {
+    let v = s.vector::<3>(k)?.unwrap_or([0.0; 3]);
+    if v.iter().any(|x| x.abs() > MAX_RATE) {
+        return Err(err(
+            &s.key(k),
+            format!(
+                "body rates above {} rad/s per axis are not supported, got {}",
+                short(MAX_RATE),
+                short_list(&v)
+            ),
+        ));
+    }
+    Ok(v)
+}
+
+fn norm(v: [f64; 3]) -> f64 {
+    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
+}
+
+/// Parse a `model = "docking"` spec.
+pub fn docking_spec(top: &Section) -> Result<DockingSpec, SpecError> {
+    let o = top.section_req("orbit", ORBIT_KEYS)?;
+    let mu = o.number_req("mu")?;
+    if !(mu.is_finite() && mu > 0.0) {
+        return Err(err(
+            &o.key("mu"),
+            format!("must be positive, got {}", short(mu)),
+        ));
+    }
+    let a = o.number_req("a")?;
+    if !(a.is_finite() && a > 0.0) {
+        return Err(err(
+            &o.key("a"),
+            format!("must be positive, got {}", short(a)),
+        ));
+    }
+    let n = (mu / (a * a * a)).sqrt();
+    if !(n.is_finite() && n <= MAX_MEAN_MOTION) {
+        return Err(err(
+            &o.key("a"),
+            format!(
+                "the mean motion sqrt(mu / a^3) = {} rad/s; at most {} is supported (check the units: m^3/s^2 and m)",
+                short(n),
+                short(MAX_MEAN_MOTION)
+            ),
+        ));
+    }
+    let c = top.section_req("chaser", CHASER_KEYS)?;
+    let (lo, hi) = TRANSLATION_MAGNITUDE;
+    let mass = c.number_req("mass")?;
+    if !(lo..=hi).contains(&mass) {
+        return Err(err(
+            &c.key("mass"),
+            format!(
+                "must lie in {}..{} kg, got {}",
+                short(lo),
+                short(hi),
+                short(mass)
+            ),
+        ));
+    }
+    let force_max = c.vector_req::<3>("force_max")?;
+    if force_max.iter().any(|f| !(lo..=hi).contains(f)) {
+        return Err(err(
+            &c.key("force_max"),
+            format!(
+                "each bound must lie in {}..{} N, got {}",
+                short(lo),
+                short(hi),
+                short_list(&force_max)
+            ),
+        ));
+    }
+    let (chaser_body, torque_bounds) = body(&c)?;
+    let chaser_port = length(&c, "port", true)?;
+    let r0 = length(&c, "r0", true)?;
+    let v0 = length(&c, "v0", false)?;
+    let q0 = unit(&c, "q0", false)?.unwrap_or_else(Quat::identity);
+    let w0 = rate(&c, "w0")?;
+    let t = top.section_req("target", TARGET_KEYS)?;
+    let target_body = inertia(&t)?;
+    let target_q0 = unit(&t, "q0", false)?.unwrap_or_else(Quat::identity);
+    let target_w0 = rate(&t, "w0")?;
+    let target_port = length(&t, "port", true)?;
+    let empty = toml::Table::new();
+    let dk = match top.section("docking", DOCKING_KEYS)? {
+        Some(s) => s,
+        None => Section::new("docking", &empty, DOCKING_KEYS)?,
+    };
+    let q_dock = unit(&dk, "q_dock", false)?.unwrap_or_else(Quat::identity);
+    let mode = match dk.choice("mode", &["full", "port"])? {
+        Some("port") => DockingMode::Port { q_dock },
+        _ => DockingMode::Full { q_dock },
+    };
+    let keep_out_radius = dk.number("keep_out_radius")?;
+    if let Some(r) = keep_out_radius {
+        let key = dk.key("keep_out_radius");
+        if !(r.is_finite() && r > 0.0 && r <= MAX_LENGTH) {
+            return Err(err(&key, format!("must be positive, got {}", short(r))));
+        }
+        if norm(r0) <= r {
+            return Err(err(
+                &c.key("r0"),
+                format!(
+                    "lies inside the keep-out sphere ({} m from the target, radius {})",
+                    short(norm(r0)),
+                    short(r)
+                ),
+            ));
+        }
+        if let DockingMode::Full { q_dock } = mode {
+            let rc = q_dock.rotate(chaser_port);
+            let docked = norm(std::array::from_fn(|i| target_port[i] - rc[i]));
+            if docked <= r {
+                return Err(err(
+                    &key,
+                    format!(
+                        "docked, the chaser's centre is {} m from the target's: inside the radius {}",
+                        short(docked),
+                        short(r)
+                    ),
+                ));
+            }
+        }
+    }
+    let frame_rotation = dk.boolean("frame_rotation")?.unwrap_or(false);
+    let docking = Docking {
+        mean_motion: n,
+        mass,
+        chaser_body,
+        force_max,
+        torque_bounds,
+        chaser_port,
+        r0,
+        v0,
+        q0,
+        w0,
+        target_body,
+        target_q0,
+        target_w0,
+        target_port,
+        mode,
+        keep_out_radius,
+        frame_rotation,
+    };
+    docking.validate().map_err(|e| err("docking", e))?;
+    let keys: Vec<&str> = ["name"]
+        .iter()
+        .chain(IDVD_KEYS)
+        .chain(PS_KEYS)
+        .copied()
+        .collect();
+    let mut all = keys.clone();
+    all.push("pin");
+    let m = match top.section("method", &all)? {
+        Some(s) => s,
+        None => Section::new("method", &empty, &all)?,
+    };
+    if m.has("pin") {
+        return Err(err(
+            &m.key("pin"),
+            "does not apply to model = \"docking\" (the boundary derivatives are all free)",
+        ));
+    }
+    let name = m
+        .choice("name", &["idvd", "pseudospectral"])?
+        .unwrap_or("idvd");
+    let reference = if name == "pseudospectral" {
+        if m.has("objective") {
+            return Err(err(
+                &m.key("objective"),
+                "does not apply to name = \"pseudospectral\" (the reference minimises t_f)",
+            ));
+        }
+        Some(reference_settings(&m)?)
+    } else {
+        if let Some(k) = m.present(PS_KEYS).first() {
+            return Err(err(&m.key(k), "applies only to name = \"pseudospectral\""));
+        }
+        None
+    };
+    let k = planner_keys(&m, MAX_ORDER)?;
+    let problem =
+        DockingProblem::new(&docking, k.order, 1.0).map_err(|e| err("method.order", e))?;
+    let tf = 1.0 / problem.hints().speed;
+    if !(TIME_SCALE.0..=TIME_SCALE.1).contains(&tf) {
+        return Err(err(
+            "chaser.force_max",
+            format!(
+                "with these bounds, inertias, mass and distances the docking takes about {} s; {}..{} s is supported (check the units)",
+                short(tf),
+                short(TIME_SCALE.0),
+                short(TIME_SCALE.1)
+            ),
+        ));
+    }
+    let d = default_plan();
+    Ok(DockingSpec {
+        docking,
+        settings: DockingSettings {
+            order: k.order,
+            plan: solvers::idvd::PlanSettings {
+                sqp: d.sqp,
+                ..k.plan
+            },
+            ..DockingSettings::default()
+        },
+        reference,
+    })
+}
+
+/// The pseudospectral keys of `[method]` with the docking's defaults (40 nodes from a
+/// 20-node solve, 300 SQP iterations per stage).
+fn reference_settings(m: &Section) -> Result<ReferenceSettings, SpecError> {
+    let nodes = m.count("nodes", MIN_NODES, MAX_NODES)?.unwrap_or(40);
+    let collocation = match m.choice("collocation", &["gauss", "radau"])? {
+        Some("radau") => solvers::Collocation::Radau,
+        _ => solvers::Collocation::Gauss,
+    };
+    let coarse_nodes = match m.count("coarse_nodes", 0, MAX_NODES)? {
+        Some(0) => None,
+        Some(c) if c < MIN_NODES || c >= nodes => {
+            return Err(err(
+                &m.key("coarse_nodes"),
+                format!(
+                    "must be 0 (no continuation) or {MIN_NODES}..{} (below method.nodes), got {c}",
+                    nodes - 1
+                ),
+            ))
+        }
+        Some(c) => Some(c),
+        None => (nodes > 20).then_some(nodes / 2),
+    };
+    let max_iter = m.count("max_iter", 1, MAX_ITER)?.unwrap_or(300);
+    Ok(ReferenceSettings {
+        collocation,
+        nodes,
+        coarse_nodes,
+        sqp: solvers::SparseSqpSettings::default().max_iter(max_iter),
+        ..Default::default()
+    })
+}
+
+/// Solve a docking spec and check the result.
+pub fn run(spec: &DockingSpec, opts: &SolveOptions) -> Result<Outcome, CliError> {
+    let s = &spec.settings;
+    let (sol, times) = timed(opts.repeat, || solve(&spec.docking, s)).map_err(failed)?;
+    let p = &s.plan;
+    if let Some(rs) = &spec.reference {
+        let warm_time = median(&times);
+        let (r, times) = timed(opts.repeat, || solve_reference(&sol, rs)).map_err(failed)?;
+        let v = verify_reference(&spec.docking, &r).map_err(failed)?;
+        let mut nodes_max = [0.0f64; 6];
+        for u in &r.trajectory.node_controls {
+            for k in 0..6 {
+                nodes_max[k] = nodes_max[k].max(u[k].abs());
+            }
+        }
+        let mut dense_max = [0.0f64; 6];
+        for i in 0..2001 {
+            let u = r.trajectory.control_lagrange(r.tf * i as f64 / 2000.0);
+            for k in 0..6 {
+                dense_max[k] = dense_max[k].max(u[k].abs());
+            }
+        }
+        let success = r.status.is_success();
+        let status = match (success, v.passed) {
+            (true, false) => "Unverified".to_string(),
+            _ => format!("{:?}", r.status),
+        };
+        let three = |a: &[f64]| [a[0], a[1], a[2]];
+        return Ok(Outcome::new(
+            Summary {
+                method: "pseudospectral".into(),
+                order: None,
+                points: None,
+                speed_law: None,
+                feasibility: None,
+                tf: r.tf,
+                status,
+                solver_status: format!("{:?}", r.status),
+                converged: success && v.passed,
+                verified: v.passed,
+                iterations: r.iterations,
+                starts: 1,
+                best_start: 0,
+                refinements: 0,
+                solve_time_s: median(&times),
+                solve_times_s: times,
+                max_abs_torque_nodes: Some(three(&nodes_max[3..])),
+                max_abs_torque_dense: Some(three(&dense_max[3..])),
+                max_abs_force_nodes: Some(three(&nodes_max[..3])),
+                max_abs_force_dense: Some(three(&dense_max[..3])),
+                max_force_norm_dense: None,
+                min_keep_out_distance: None,
+                docking: Some(DockingReport {
+                    port_position_error_m: v.port_position_error_m,
+                    port_velocity_error_mps: v.port_velocity_error_mps,
+                    attitude_error_deg: v.attitude_error_deg,
+                    rate_error_degps: v.rate_error_degps,
+                    min_keep_out_distance_m: v.min_keep_out_distance_m,
+                }),
+                dense_violation: v.lagrange_overshoot.max(0.0),
+                decision: vec![r.tf],
+                evaluation_points: r.trajectory.node_t.len(),
+                nodes: Some(rs.nodes),
+                collocation: Some(format!("{:?}", rs.collocation).to_lowercase()),
+                start: Some("idvd".into()),
+                warm_start_tf: Some(sol.tf),
+                warm_start_time_s: Some(warm_time),
+                verification: Check::DockingReference(v),
+            },
+            Rows::DockingReference(Box::new(r)),
+        ));
+    }
+    let check = sol.verify().map_err(failed)?;
+    let solver_converged = sol.status.is_converged();
+    let status = match (solver_converged, check.passed) {
+        (true, true) => "Converged".to_string(),
+        (true, false) => "Unverified".to_string(),
+        _ => format!("{:?}", sol.status),
+    };
+    Ok(Outcome::new(
+        Summary {
+            method: "idvd".into(),
+            order: Some(s.order),
+            points: Some(p.points),
+            speed_law: Some(p.speed_law.name().into()),
+            feasibility: Some(format!("{:?}", p.feasibility).to_lowercase()),
+            tf: sol.tf,
+            status,
+            solver_status: format!("{:?}", sol.status),
+            converged: solver_converged && check.passed,
+            verified: check.passed,
+            iterations: sol.iterations,
+            starts: sol.starts,
+            best_start: sol.best_start,
+            refinements: sol.refinements,
+            solve_time_s: median(&times),
+            solve_times_s: times,
+            max_abs_torque_nodes: Some(sol.max_abs_torque_nodes),
+            max_abs_torque_dense: Some(sol.max_abs_torque_dense),
+            max_abs_force_nodes: Some(sol.max_abs_force_nodes),
+            max_abs_force_dense: Some(sol.max_abs_force_dense),
+            max_force_norm_dense: None,
+            min_keep_out_distance: None,
+            docking: Some(DockingReport {
+                port_position_error_m: check.port_position_error_m,
+                port_velocity_error_mps: check.port_velocity_error_mps,
+                attitude_error_deg: check.attitude_error_deg,
+                rate_error_degps: check.rate_error_degps,
+                min_keep_out_distance_m: check.min_keep_out_distance_m,
+            }),
+            dense_violation: sol.dense_violation,
+            decision: sol.decision.clone(),
+            evaluation_points: sol.taus.len(),
+            nodes: None,
+            collocation: None,
+            start: None,
+            warm_start_tf: None,
+            warm_start_time_s: None,
+            verification: Check::Docking(check),
+        },
+        Rows::Docking(Box::new(sol)),
+    ))
+}
