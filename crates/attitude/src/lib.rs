@@ -38,6 +38,7 @@
 pub mod bernstein;
 pub mod bezier;
 pub mod boundary;
+pub mod closed_loop;
 pub mod eigenaxis;
 pub mod error;
 pub mod exp_log;

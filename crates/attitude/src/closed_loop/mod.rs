@@ -1,0 +1,577 @@
+//! Closed-loop simulation of a planned slew with receding-horizon replanning: the paper's
+//! case for onboard use.
+//!
+//! The simulated body (the true inertia, which differs from the plan's nominal one, and a
+//! disturbance torque) is integrated by Dormand-Prince at a relative tolerance of 1e-11
+//! between control instants; the command is held constant over each control period (zero-order
+//! hold). At every control instant the attitude and rate are measured with seeded Gaussian
+//! noise and the command is
+//!
+//! `T = sat(T_ff + I (-k_p e - k_d (omega - omega_r)))`, `e = 2 sgn(q_e4) vec(q_e)`,
+//! `q_e = q_r^* q`,
+//!
+//! a quaternion-error PD law about the reference `(q_r, omega_r)` with the plan's feed-forward
+//! torque `T_ff` (nominal inertia `I`; `k_p = w_n^2`, `k_d = 2 zeta w_n`), saturated per
+//! axis at the actuator bounds. (The reference rate is compared in the body frame without
+//! the rotation by `q_e`: the difference is second order in the error.)
+//!
+//! Every replan period the planner is run again from the *measured* state to the original
+//! target, with the start's angular acceleration pinned to the one the current command
+//! gives the nominal body (`alpha_0 = I^-1 (T - omega x I omega)`), so that the new plan's
+//! feed-forward torque starts where the command is, and warm-started from the previous
+//! plan. A replan that takes longer than the deadline (wall clock) or does not converge is
+//! discarded, and the previous plan continues. The simulation is paused while the planner
+//! runs: a replan takes effect at the instant of its measurement. When the current plan has
+//! less than `final_phase` left, replanning stops and the feedback finishes the slew.
+//!
+//! The plans use a fraction `plan_margin` of the torque bounds, the rest being the
+//! feedback's authority: a time-optimal plan at the full bound leaves none, and a body
+//! heavier than the plan's cannot follow it (on the paper's Table 2 slew with a 10 %
+//! inertia error, replanning then brings the final error from 8.4 deg down to 0.32 deg but
+//! not to 0.1 deg; `examples/closed_loop.rs` compares margins). A replan's bounds widen, up to
+//! the actuator's, to contain the command it starts from.
+//!
+//! ```
+//! use attitude::closed_loop::{simulate, ClosedLoopSettings, InertiaError};
+//! use attitude::slew::{Maneuver, SlewSettings};
+//! use attitude::{RigidBody, TorqueBounds};
+//!
+//! // 90 deg about z, rest to rest, a body 10 % heavier than planned
+//! let h = std::f64::consts::FRAC_PI_4;
+//! let m = Maneuver::new(
+//!     RigidBody::principal([1.0, 1.0, 1.0]).unwrap(),
+//!     TorqueBounds::symmetric([1.0; 3]).unwrap(),
+//!     [0.0, 0.0, 0.0, 1.0],
+//!     [0.0, 0.0, h.sin(), h.cos()],
+//!     [0.0; 3],
+//!     [0.0; 3],
+//! )
+//! .unwrap();
+//! let plan = SlewSettings { order: 5, points: 25, ..SlewSettings::default() };
+//! let sim = ClosedLoopSettings {
+//!     inertia_error: InertiaError::PerAxis([0.1; 3]),
+//!     deadline: 1.0,
+//!     ..ClosedLoopSettings::default()
+//! };
+//! let run = simulate(&m, &plan, &sim).unwrap();
+//! assert!(run.summary.final_attitude_error_deg < 0.1);
+//! assert!(run.summary.max_command_jump < 0.01);
+//! ```
+mod track;
+
+pub use track::{ReferenceState, Track};
+
+use crate::exp_log::exp;
+use crate::slew::{solve, Maneuver, Pin, SlewSettings};
+use crate::time_optimal::attitude_error_deg;
+use crate::{AttitudeError, Quat, RigidBody, TorqueBounds};
+use flatness_core::integrate::{integrate, Tolerances};
+use flatness_core::rng::SplitMix64;
+use serde::Serialize;
+use std::time::Instant;
+
+/// Relative margin inside the torque bounds of a replan's pinned start torque.
+pub const PIN_MARGIN: f64 = 1e-3;
+
+/// Why a simulation could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum SimulationError {
+    /// A setting out of its range; names the setting.
+    #[error("{key}: {message}")]
+    Invalid {
+        /// The setting.
+        key: &'static str,
+        /// What is wrong.
+        message: String,
+    },
+    /// The first plan failed.
+    #[error("the first plan failed: {0}")]
+    Plan(#[from] AttitudeError),
+    /// The first plan did not converge (its status).
+    #[error("the first plan did not converge ({0})")]
+    NotConverged(String),
+    /// The integration of the body failed.
+    #[error("integration: {0}")]
+    Integration(#[from] flatness_core::CoreError),
+}
+
+/// The inertia the simulated body has, relative to the plan's nominal one.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub enum InertiaError {
+    /// Per-axis relative errors `e`: `I_true = D I D`, `D = diag(sqrt(1 + e_i))` (the
+    /// principal moments of a diagonal inertia scaled by `1 + e_i`).
+    PerAxis([f64; 3]),
+    /// A symmetric matrix `E` relative to the largest diagonal moment:
+    /// `I_true = I + E max_i I_ii`.
+    Matrix([[f64; 3]; 3]),
+}
+
+/// Settings of a closed-loop simulation.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ClosedLoopSettings {
+    /// The simulated body's inertia relative to the nominal.
+    pub inertia_error: InertiaError,
+    /// Constant disturbance torque, body axes, N m.
+    pub disturbance_torque: [f64; 3],
+    /// Standard deviation of the attitude noise, per axis, degrees.
+    pub noise_attitude_deg: f64,
+    /// Standard deviation of the rate noise, per axis, rad/s.
+    pub noise_rate: f64,
+    /// Seed of the noise.
+    pub seed: u64,
+    /// Control period (zero-order hold), s.
+    pub control_period: f64,
+    /// Replan period, s (0: no replanning).
+    pub replan_period: f64,
+    /// Wall-clock deadline of a replan, s.
+    pub deadline: f64,
+    /// Replanning stops when the current plan has less than this left, s.
+    pub final_phase: f64,
+    /// Natural frequency of the feedback, rad/s.
+    pub bandwidth: f64,
+    /// Damping ratio of the feedback.
+    pub damping: f64,
+    /// Simulated time after the first plan's `t_f`, s (the final errors are taken there).
+    pub hold: f64,
+    /// Fraction of the actuator bounds the plans may use (the rest is the feedback's
+    /// authority against model errors and disturbances), in `(0, 1]`.
+    pub plan_margin: f64,
+}
+
+impl Default for ClosedLoopSettings {
+    fn default() -> Self {
+        Self {
+            inertia_error: InertiaError::PerAxis([0.0; 3]),
+            disturbance_torque: [0.0; 3],
+            noise_attitude_deg: 0.0,
+            noise_rate: 0.0,
+            seed: 1,
+            control_period: 0.01,
+            replan_period: 0.25,
+            deadline: 0.01,
+            final_phase: 0.5,
+            bandwidth: 10.0,
+            damping: 0.9,
+            hold: 0.5,
+            plan_margin: 0.95,
+        }
+    }
+}
+
+/// One control step.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Step {
+    /// Time, s.
+    pub t: f64,
+    /// True attitude.
+    pub q: [f64; 4],
+    /// True body rate, rad/s.
+    pub omega: [f64; 3],
+    /// Command (feed-forward plus feedback, saturated), N m.
+    pub torque: [f64; 3],
+    /// The plan's feed-forward torque, N m.
+    pub feed_forward: [f64; 3],
+    /// Whether a new plan took effect at this step.
+    pub replan: bool,
+}
+
+/// What a simulation shows.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ClosedLoopSummary {
+    /// `t_f` of the first plan, s.
+    pub tf_planned: f64,
+    /// Attitude error against the target at `tf_planned + hold` (the first control instant
+    /// at or after it), degrees.
+    pub final_attitude_error_deg: f64,
+    /// Largest body-rate error against the target there, rad/s.
+    pub final_rate_error: f64,
+    /// From when on the attitude error stays within 0.1 deg to the end of the simulation, s
+    /// (absent if it does not).
+    pub settle_time_s: Option<f64>,
+    /// Replans that took effect.
+    pub replans: usize,
+    /// Replans discarded for missing the deadline.
+    pub replans_missed: usize,
+    /// Replans discarded for not converging.
+    pub replans_failed: usize,
+    /// Median wall-clock time of the replans, s (absent without replans).
+    pub replan_time_median_s: Option<f64>,
+    /// Largest wall-clock time of a replan, s.
+    pub replan_time_max_s: Option<f64>,
+    /// Time with at least one axis saturated, s.
+    pub saturated_time_s: f64,
+    /// Largest jump of the command at a replan, relative to the bound (per axis, the
+    /// largest).
+    pub max_command_jump: f64,
+    /// Largest command relative to its bound over the run (at most 1 by construction).
+    pub max_command_ratio: f64,
+}
+
+/// What became of a replan.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub enum ReplanOutcome {
+    /// The new plan took effect.
+    Applied,
+    /// Converged after the deadline: discarded.
+    Missed,
+    /// Did not converge (the status or error): discarded.
+    Failed(String),
+}
+
+/// One replan.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Replan {
+    /// Simulation time of the measurement it starts from, s.
+    pub t: f64,
+    /// Wall-clock time of the solve, s.
+    pub solve_time_s: f64,
+    /// The new plan's duration, s (absent when the planner returned none).
+    pub tf: Option<f64>,
+    /// What became of it.
+    pub outcome: ReplanOutcome,
+}
+
+/// A simulated run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ClosedLoopRun {
+    /// The summary.
+    pub summary: ClosedLoopSummary,
+    /// Every control step.
+    pub steps: Vec<Step>,
+    /// Every replan.
+    pub replans: Vec<Replan>,
+}
+
+impl ClosedLoopSettings {
+    /// Check every setting's range.
+    pub fn validate(&self) -> Result<(), SimulationError> {
+        let bad = |key, message: String| Err(SimulationError::Invalid { key, message });
+        let positive = |v: f64| v.is_finite() && v > 0.0;
+        let nonneg = |v: f64| v.is_finite() && v >= 0.0;
+        if !positive(self.control_period) {
+            return bad(
+                "control_period",
+                format!("must be positive, got {}", self.control_period),
+            );
+        }
+        if !nonneg(self.replan_period) {
+            return bad(
+                "replan_period",
+                format!("must be 0 or positive, got {}", self.replan_period),
+            );
+        }
+        if self.replan_period > 0.0 && self.replan_period < self.control_period {
+            return bad(
+                "replan_period",
+                format!(
+                    "must be at least the control period ({} s), got {}",
+                    self.control_period, self.replan_period
+                ),
+            );
+        }
+        for (key, v) in [
+            ("deadline", self.deadline),
+            ("bandwidth", self.bandwidth),
+            ("damping", self.damping),
+        ] {
+            if !positive(v) {
+                return bad(key, format!("must be positive, got {v}"));
+            }
+        }
+        for (key, v) in [
+            ("final_phase", self.final_phase),
+            ("hold", self.hold),
+            ("noise_attitude_deg", self.noise_attitude_deg),
+            ("noise_rate", self.noise_rate),
+        ] {
+            if !nonneg(v) {
+                return bad(key, format!("must be 0 or positive, got {v}"));
+            }
+        }
+        if !(self.plan_margin > 0.0 && self.plan_margin <= 1.0) {
+            return bad(
+                "plan_margin",
+                format!("must be in (0, 1], got {}", self.plan_margin),
+            );
+        }
+        if self.disturbance_torque.iter().any(|v| !v.is_finite()) {
+            return bad(
+                "disturbance_torque",
+                format!("must be finite, got {:?}", self.disturbance_torque),
+            );
+        }
+        match self.inertia_error {
+            InertiaError::PerAxis(e) if e.iter().any(|v| !(v.is_finite() && *v > -1.0)) => bad(
+                "inertia_error",
+                format!("relative errors must exceed -1, got {e:?}"),
+            ),
+            InertiaError::Matrix(m) if m.iter().flatten().any(|v| !v.is_finite()) => {
+                bad("inertia_error", format!("must be finite, got {m:?}"))
+            }
+            _ => Ok(()),
+        }
+    }
+
+    /// The simulated body of the nominal `body`.
+    pub fn true_body(&self, body: &RigidBody) -> Result<RigidBody, SimulationError> {
+        let i = body.inertia();
+        let m = match self.inertia_error {
+            InertiaError::PerAxis(e) => {
+                let d: Vec<f64> = e.iter().map(|v| (1.0 + v).sqrt()).collect();
+                std::array::from_fn(|r| std::array::from_fn(|c| d[r] * i[r][c] * d[c]))
+            }
+            InertiaError::Matrix(e) => {
+                let s = (0..3).map(|k| i[k][k]).fold(0.0, f64::max);
+                std::array::from_fn(|r| std::array::from_fn(|c| i[r][c] + e[r][c] * s))
+            }
+        };
+        RigidBody::new(m).map_err(|e| SimulationError::Invalid {
+            key: "inertia_error",
+            message: format!("the simulated inertia is not admissible: {e}"),
+        })
+    }
+}
+
+/// The current plan as a start for a replan at simulation time `t`: its boundary block and
+/// its speed law scaled to end at the same time (every law here is linear in its
+/// parameters).
+fn warm_start(track: &Track, t: f64) -> Vec<f64> {
+    let p = &track.plan;
+    let law = p.settings.speed_law;
+    let nb = p.decision.len() - p.speed_params.len();
+    let remaining = (track.end() - t).max(1e-3 * p.tf);
+    let mut x = p.decision[..nb].to_vec();
+    x.extend(law.scaled(&p.speed_params, p.tf / remaining));
+    x
+}
+
+/// The median of `v` (`None` when empty).
+fn median(v: &[f64]) -> Option<f64> {
+    let mut s = v.to_vec();
+    s.sort_by(|a, b| a.total_cmp(b));
+    let n = s.len();
+    (n > 0).then(|| {
+        if n % 2 == 1 {
+            s[n / 2]
+        } else {
+            0.5 * (s[n / 2 - 1] + s[n / 2])
+        }
+    })
+}
+
+/// Fly the slew `m` planned with `plan` in closed loop under `sim` (see the module docs).
+pub fn simulate(
+    m: &Maneuver,
+    plan: &SlewSettings,
+    sim: &ClosedLoopSettings,
+) -> Result<ClosedLoopRun, SimulationError> {
+    sim.validate()?;
+    let body = m.body;
+    let truth = sim.true_body(&body)?;
+    let bounds = m.bounds;
+    let plan_bounds = TorqueBounds::new(
+        bounds.min.map(|v| v * sim.plan_margin),
+        bounds.max.map(|v| v * sim.plan_margin),
+    )?;
+    let nominal = Maneuver {
+        bounds: plan_bounds,
+        ..m.clone()
+    };
+    let first = solve(&nominal, plan)?;
+    if !first.status.is_converged() {
+        return Err(SimulationError::NotConverged(format!("{:?}", first.status)));
+    }
+    let tf_planned = first.tf;
+    let mut track = Track {
+        plan: first,
+        start: 0.0,
+    };
+    let dt = sim.control_period;
+    let t_end = tf_planned + sim.hold;
+    let steps_n = (t_end / dt).ceil() as usize;
+    let (kp, kd) = (
+        sim.bandwidth * sim.bandwidth,
+        2.0 * sim.damping * sim.bandwidth,
+    );
+    let mut rng = SplitMix64::new(sim.seed);
+    let noise_att = sim.noise_attitude_deg.to_radians();
+    let mut x: Vec<f64> = m.q0.to_array().to_vec();
+    x.extend(m.w0);
+    let mut steps = Vec::with_capacity(steps_n + 1);
+    let mut log: Vec<Replan> = Vec::new();
+    let mut replan_times = Vec::new();
+    let mut next_replan = sim.replan_period;
+    let mut prev_cmd: Option<[f64; 3]> = None;
+    let (mut saturated, mut max_jump, mut max_ratio) = (0.0, 0.0f64, 0.0f64);
+    let tol = Tolerances {
+        rtol: 1e-11,
+        atol: 1e-13,
+        max_steps: 1_000_000,
+    };
+    let (mut final_att, mut final_rate) = (f64::NAN, f64::NAN);
+    for k in 0..=steps_n {
+        let t = k as f64 * dt;
+        let q = Quat::new(x[0], x[1], x[2], x[3]);
+        let q = q * (1.0 / q.norm_sq().sqrt());
+        let w = [x[4], x[5], x[6]];
+        // measurement: a small random rotation and rate noise
+        let dq = exp([0, 1, 2].map(|_| noise_att * rng.normal()));
+        let qm = q * dq;
+        let wm = [0, 1, 2].map(|i| w[i] + sim.noise_rate * rng.normal());
+        let mut replanned = false;
+        if sim.replan_period > 0.0 && t + 1e-12 >= next_replan {
+            next_replan += sim.replan_period;
+            if track.end() - t > sim.final_phase {
+                // the angular acceleration the current command gives the nominal body, so
+                // that the new plan's torque starts at the command. The replan's bounds widen
+                // (up to the actuator's) to contain that command, and a command at the
+                // actuator's bound is pinned a fraction PIN_MARGIN inside it: the torque at
+                // the plan's start is fixed by the pin, and a fixed row exactly at its bound
+                // leaves the QP no room for round-off.
+                let cmd = prev_cmd.unwrap_or([0.0; 3]);
+                let inside = 1.0 - PIN_MARGIN;
+                let lo: [f64; 3] = std::array::from_fn(|i| {
+                    plan_bounds.min[i].min(cmd[i] / inside).max(bounds.min[i])
+                });
+                let hi: [f64; 3] = std::array::from_fn(|i| {
+                    plan_bounds.max[i].max(cmd[i] / inside).min(bounds.max[i])
+                });
+                let pinned: [f64; 3] =
+                    std::array::from_fn(|i| cmd[i].clamp(inside * lo[i], inside * hi[i]));
+                let alpha = body.euler(wm, pinned);
+                let replan_bounds = TorqueBounds::new(lo, hi)?;
+                let started = Instant::now();
+                let result = Maneuver::new(
+                    body,
+                    replan_bounds,
+                    qm.to_array(),
+                    m.qf.to_array(),
+                    wm,
+                    m.wf,
+                )
+                .and_then(|mm| {
+                    let mut s = plan.clone();
+                    s.pins.retain(|p| p.at_end);
+                    s.pins.push(Pin {
+                        at_end: false,
+                        derivative: 1,
+                        value: alpha,
+                    });
+                    s.warm_starts = vec![warm_start(&track, t)];
+                    solve(&mm, &s)
+                });
+                let elapsed = started.elapsed().as_secs_f64();
+                replan_times.push(elapsed);
+                let (tf, outcome) = match result {
+                    Ok(p) if p.status.is_converged() && p.dense_violation <= 1e-6 => {
+                        let tf = p.tf;
+                        if elapsed <= sim.deadline {
+                            track = Track { plan: p, start: t };
+                            replanned = true;
+                            (Some(tf), ReplanOutcome::Applied)
+                        } else {
+                            (Some(tf), ReplanOutcome::Missed)
+                        }
+                    }
+                    Ok(p) => (Some(p.tf), ReplanOutcome::Failed(format!("{:?}", p.status))),
+                    Err(e) => (None, ReplanOutcome::Failed(e.to_string())),
+                };
+                log.push(Replan {
+                    t,
+                    solve_time_s: elapsed,
+                    tf,
+                    outcome,
+                });
+            }
+        }
+        let r = track.at(t);
+        let ff = r.torque;
+        // quaternion-error PD about the reference, on the measured state
+        let mut qe = r.q.conj() * qm;
+        if qe.w < 0.0 {
+            qe = -qe;
+        }
+        let e = qe.vec().map(|v| 2.0 * v);
+        let fb = body.apply(std::array::from_fn(|i| {
+            -kp * e[i] - kd * (wm[i] - r.omega[i])
+        }));
+        let mut cmd = [0.0; 3];
+        let mut sat = false;
+        for i in 0..3 {
+            let u = ff[i] + fb[i];
+            cmd[i] = u.clamp(bounds.min[i], bounds.max[i]);
+            sat |= cmd[i] != u;
+            let b = if cmd[i] >= 0.0 {
+                bounds.max[i]
+            } else {
+                -bounds.min[i]
+            };
+            max_ratio = max_ratio.max(cmd[i].abs() / b);
+        }
+        if replanned {
+            if let Some(p) = prev_cmd {
+                for i in 0..3 {
+                    let b = bounds.max[i].min(-bounds.min[i]);
+                    max_jump = max_jump.max((cmd[i] - p[i]).abs() / b);
+                }
+            }
+        }
+        steps.push(Step {
+            t,
+            q: q.to_array(),
+            omega: w,
+            torque: cmd,
+            feed_forward: ff,
+            replan: replanned,
+        });
+        if k == steps_n {
+            final_att = attitude_error_deg(q, m.qf);
+            final_rate = (0..3).map(|i| (w[i] - m.wf[i]).abs()).fold(0.0, f64::max);
+            break;
+        }
+        if sat {
+            saturated += dt;
+        }
+        prev_cmd = Some(cmd);
+        let total: [f64; 3] = std::array::from_fn(|i| cmd[i] + sim.disturbance_torque[i]);
+        x = integrate(
+            |_, x, dx| truth.state_derivative(x, total, dx),
+            t,
+            &x,
+            t + dt,
+            tol,
+        )?;
+    }
+    // settled: the error within 0.1 deg from some step to the end
+    let settle_time_s = {
+        let mut at = None;
+        for s in steps.iter().rev() {
+            let q = Quat::new(s.q[0], s.q[1], s.q[2], s.q[3]);
+            if attitude_error_deg(q, m.qf) <= 0.1 {
+                at = Some(s.t);
+            } else {
+                break;
+            }
+        }
+        at
+    };
+    let count = |f: &dyn Fn(&ReplanOutcome) -> bool| log.iter().filter(|r| f(&r.outcome)).count();
+    Ok(ClosedLoopRun {
+        summary: ClosedLoopSummary {
+            tf_planned,
+            final_attitude_error_deg: final_att,
+            final_rate_error: final_rate,
+            settle_time_s,
+            replans: count(&|o| matches!(o, ReplanOutcome::Applied)),
+            replans_missed: count(&|o| matches!(o, ReplanOutcome::Missed)),
+            replans_failed: count(&|o| matches!(o, ReplanOutcome::Failed(_))),
+            replan_time_median_s: median(&replan_times),
+            replan_time_max_s: replan_times.iter().copied().reduce(f64::max),
+            saturated_time_s: saturated,
+            max_command_jump: max_jump,
+            max_command_ratio: max_ratio,
+        },
+        steps,
+        replans: log,
+    })
+}
