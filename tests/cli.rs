@@ -482,3 +482,99 @@ fn a_docking_spec_docks_and_reports_the_ports() {
         assert!(err.contains(key), "{to}: {err}");
     }
 }
+
+#[test]
+fn simulate_flies_the_plan_and_names_bad_keys() {
+    let (csv, json) = (tmp("sim.csv"), tmp("sim.json"));
+    let spec = tmp("sim.toml");
+    // (a generous deadline: the outcome must not depend on the machine's load)
+    let good = std::fs::read_to_string("examples/closed_loop.toml")
+        .unwrap()
+        .replace("deadline = 0.01 ", "deadline = 1.0  ");
+    std::fs::write(&spec, &good).unwrap();
+    let out = idvd()
+        .args([
+            "simulate",
+            spec.to_str().unwrap(),
+            "--csv",
+            csv.to_str().unwrap(),
+            "--json",
+            json.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    for key in [
+        "final_attitude_error_deg",
+        "final_rate_error",
+        "settle_time_s",
+        "replans",
+        "replans_missed",
+        "replans_failed",
+        "replan_time_median_s",
+        "replan_time_max_s",
+        "saturated_time_s",
+        "max_command_jump",
+        "tf_planned",
+    ] {
+        assert!(s.get(key).is_some(), "missing {key}");
+    }
+    assert!(s["final_attitude_error_deg"].as_f64().unwrap() <= 0.1);
+    assert!(s["max_command_jump"].as_f64().unwrap() < 0.01);
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "t,q1,q2,q3,q4,wx,wy,wz,Tx,Ty,Tz,Tff_x,Tff_y,Tff_z,replan"
+    );
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(
+        rows.iter().filter(|r| r[14] == 1.0).count() as u64,
+        s["replans"].as_u64().unwrap()
+    );
+    assert!(rows.iter().all(|r| r[8..11].iter().all(|t| t.abs() <= 1.0)));
+    // bad keys name the key, and leave no output behind
+    for (from, to, key) in [
+        (
+            "control_period = 0.01",
+            "control_period = -1.0",
+            "simulation.control_period",
+        ),
+        (
+            "plan_margin = 0.95",
+            "plan_margin = 2.0",
+            "simulation.plan_margin",
+        ),
+        ("seed = 1", "seed = 1\ngain = 3.0", "simulation.gain"),
+        (
+            "name = \"idvd\"\norder = 5",
+            "name = \"eigenaxis\"",
+            "method.name",
+        ),
+        ("[simulation]", "[simulations]", "simulation"),
+    ] {
+        std::fs::write(&spec, good.replace(from, to)).unwrap();
+        let _ = std::fs::remove_file(&json);
+        let out = idvd()
+            .args([
+                "simulate",
+                spec.to_str().unwrap(),
+                "--json",
+                json.to_str().unwrap(),
+            ])
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "{to}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(key), "{to}: {err}");
+        assert!(!json.exists(), "{to}");
+    }
+}

@@ -1,4 +1,4 @@
-//! The `idvd` command line: `solve`, `reproduce` and `campaign`.
+//! The `idvd` command line: `solve`, `simulate`, `reproduce` and `campaign`.
 //!
 //! Public so that tests and tools can drive the command in-process ([`run`]); the library
 //! API proper is in the member crates. Exit codes: 0 success; 1 a solver that did not
@@ -11,6 +11,7 @@ pub mod docking;
 pub mod output;
 pub mod reader;
 pub mod reproduce;
+pub mod simulate;
 pub mod solve;
 pub mod spec;
 
@@ -88,6 +89,21 @@ enum Command {
         #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=10_000))]
         repeat: u64,
         /// Print nothing but errors (no pseudospectral progress on stderr either).
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Fly an attitude spec's plan in closed loop (model errors, disturbance, noise) with
+    /// replanning from the measured state; the spec needs a [simulation] table.
+    Simulate {
+        /// The spec file: [body], [boundary], [method] (IDVD) and [simulation].
+        spec: PathBuf,
+        /// Write every control step as CSV.
+        #[arg(long)]
+        csv: Option<PathBuf>,
+        /// Write a JSON summary.
+        #[arg(long)]
+        json: Option<PathBuf>,
+        /// Print nothing but errors.
         #[arg(long)]
         quiet: bool,
     },
@@ -276,6 +292,12 @@ where
             repeat as usize,
             quiet,
         ),
+        Command::Simulate {
+            spec,
+            csv,
+            json,
+            quiet,
+        } => simulate::command(&spec, csv.as_deref(), json.as_deref(), quiet),
         Command::Reproduce {
             json,
             markdown,

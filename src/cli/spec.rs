@@ -131,7 +131,12 @@ const PIN_KEYS: &[&str] = &["at", "derivative", "value"];
 impl Spec {
     /// Parse and validate TOML text.
     pub fn parse(text: &str) -> Result<Self, SpecError> {
-        let root = parse_toml(text)?;
+        Self::from_table(&parse_toml(text)?)
+    }
+
+    /// Validate a parsed TOML table.
+    pub fn from_table(root: &toml::Table) -> Result<Self, SpecError> {
+        let root = root.clone();
         // (the model picks the tables; read it first, whatever else is there)
         let model = Section::new(
             "",
