@@ -2,6 +2,7 @@
 //! frame's rotation, flown forward by an independent integration; random geometries either
 //! verify or fail with a status that says so; bad input is a typed error.
 use attitude::{Quat, RigidBody, TorqueBounds};
+use flatness_core::rng::SplitMix64;
 use solvers::idvd::PlanSettings;
 use translation::docking::{
     default_plan, solve, Docking, DockingMode, DockingSettings, DockingSolution,
@@ -107,28 +108,23 @@ fn the_exact_model_with_the_frame_rotation_docks() {
     assert_docks(&d, &sol);
 }
 
-/// A small generator for reproducible random geometries.
-struct SplitMix(u64);
+/// Uniform random directions and attitudes.
+trait Geometry {
+    fn unit_vector(&mut self) -> [f64; 3];
+    fn quaternion(&mut self) -> Quat<f64>;
+}
 
-impl SplitMix {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-
+impl Geometry for SplitMix64 {
     fn unit_vector(&mut self) -> [f64; 3] {
-        let z = 2.0 * self.next() - 1.0;
-        let phi = 2.0 * std::f64::consts::PI * self.next();
+        let z = self.range(-1.0, 1.0);
+        let phi = self.range(0.0, std::f64::consts::TAU);
         let s = (1.0 - z * z).sqrt();
         [s * phi.cos(), s * phi.sin(), z]
     }
 
     fn quaternion(&mut self) -> Quat<f64> {
         let a = self.unit_vector();
-        let h = std::f64::consts::PI * self.next();
+        let h = self.range(0.0, std::f64::consts::PI);
         Quat::new(a[0] * h.sin(), a[1] * h.sin(), a[2] * h.sin(), h.cos())
     }
 }
@@ -137,13 +133,13 @@ impl SplitMix {
 /// 3 deg/s, both modes: a plan reported as converged flies to the port; the others say why.
 #[test]
 fn random_geometries_dock_or_say_why() {
-    let mut g = SplitMix(7);
+    let mut g = SplitMix64::new(7);
     let mut verified = 0;
     let cases = 8;
     for case in 0..cases {
-        let dist = 5.0 + 10.0 * g.next();
+        let dist = 5.0 + 10.0 * g.uniform();
         let dir = g.unit_vector();
-        let rate = 3f64.to_radians() * g.next();
+        let rate = 3f64.to_radians() * g.uniform();
         let axis = g.unit_vector();
         let mode = if case % 2 == 0 {
             full()
