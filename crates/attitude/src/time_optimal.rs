@@ -278,37 +278,14 @@ pub fn solve(
     };
     let state = |t: f64| guess.at(t * guess.tf() / tf0).0;
     let control = |t: f64| guess.at(t * guess.tf() / tf0).1;
-    let s = match settings.coarse_nodes.filter(|&c| c < settings.nodes) {
-        None => ps.solve(&problem, tf0, &state, &control, observer)?,
-        Some(c) => {
-            let coarse = Pseudospectral {
-                nodes: c,
-                ..ps.clone()
-            }
-            .solve(&problem, tf0, &state, &control, None)?;
-            let tr = &coarse.trajectory;
-            let tfc = coarse.tf;
-            let state = |t: f64| tr.state(t);
-            let control = |t: f64| tr.control_linear(t);
-            // the coarse costates give the fine QPs a Lagrangian Hessian from the start
-            let costate = |tau: f64| coarse.costate(tau);
-            let warm = solvers::pseudospectral::MultiplierGuess {
-                costate: &costate,
-                final_multipliers: &coarse.final_multipliers,
-            };
-            let fine_ps = Pseudospectral {
-                sqp: SparseSqpSettings {
-                    prox: settings.sqp.prox.min(1e-3),
-                    ..ps.sqp.clone()
-                },
-                ..ps.clone()
-            };
-            let mut fine =
-                fine_ps.solve_warm(&problem, tfc, &state, &control, Some(warm), observer)?;
-            fine.iterations += coarse.iterations;
-            fine
-        }
-    };
+    let s = ps.solve_continued(
+        &problem,
+        tf0,
+        &state,
+        &control,
+        settings.coarse_nodes,
+        observer,
+    )?;
     Ok(ReferenceSolution {
         start: guess.name.clone(),
         status: s.status,

@@ -975,6 +975,48 @@ impl Pseudospectral {
         self.solve_warm(problem, tf, state, control, None, observer)
     }
 
+    /// Mesh continuation: solve on `coarse` nodes first (cheap, and it fixes the switching
+    /// structure), then on `self.nodes` from its state and (linear) control interpolants and
+    /// its costates, which give the fine QPs a Lagrangian Hessian from the start (with the
+    /// proximal term at most 1e-3); the iterations of both are summed and the observer sees
+    /// the fine solve. Without `coarse`, or with `coarse >= self.nodes`, one solve.
+    pub fn solve_continued<P: OptimalControlProblem>(
+        &self,
+        problem: &P,
+        tf: f64,
+        state: &dyn Fn(f64) -> Vec<f64>,
+        control: &dyn Fn(f64) -> Vec<f64>,
+        coarse: Option<usize>,
+        observer: Option<&mut dyn Observer>,
+    ) -> Result<PseudospectralSolution, SolverError> {
+        let Some(c) = coarse.filter(|&c| c < self.nodes) else {
+            return self.solve(problem, tf, state, control, observer);
+        };
+        let first = Pseudospectral {
+            nodes: c,
+            ..self.clone()
+        }
+        .solve(problem, tf, state, control, None)?;
+        let tr = &first.trajectory;
+        let state = |t: f64| tr.state(t);
+        let control = |t: f64| tr.control_linear(t);
+        let costate = |tau: f64| first.costate(tau);
+        let warm = MultiplierGuess {
+            costate: &costate,
+            final_multipliers: &first.final_multipliers,
+        };
+        let fine = Pseudospectral {
+            sqp: SparseSqpSettings {
+                prox: self.sqp.prox.min(1e-3),
+                ..self.sqp.clone()
+            },
+            ..self.clone()
+        };
+        let mut r = fine.solve_warm(problem, first.tf, &state, &control, Some(warm), observer)?;
+        r.iterations += first.iterations;
+        Ok(r)
+    }
+
     /// [`Pseudospectral::solve`] with multipliers from a related solve (a coarser mesh):
     /// defect multipliers `w_k lambda(tau_k)` from the costate, the final ones as given.
     pub fn solve_warm<P: OptimalControlProblem>(

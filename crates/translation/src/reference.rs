@@ -6,7 +6,7 @@ use crate::plan::TransferSolution;
 use crate::transfer::{Transfer, TransferError};
 use flatness_core::Scalar;
 use nalgebra::Vector3;
-use solvers::pseudospectral::{MultiplierGuess, Trajectory as NodeTrajectory};
+use solvers::pseudospectral::Trajectory as NodeTrajectory;
 use solvers::{Collocation, OptimalControlProblem, Pseudospectral, SparseSqpSettings, SqpStatus};
 use std::time::Instant;
 
@@ -165,39 +165,9 @@ pub fn solve_reference(
         sqp: s.sqp.clone(),
     };
     let invalid = |e: solvers::SolverError| TransferError::Invalid(e.to_string());
-    let r = match s.coarse_nodes.filter(|&c| c < s.nodes) {
-        None => ps
-            .solve(&problem, tf0, &state, &control, None)
-            .map_err(invalid)?,
-        Some(c) => {
-            let coarse = Pseudospectral {
-                nodes: c,
-                ..ps.clone()
-            }
-            .solve(&problem, tf0, &state, &control, None)
-            .map_err(invalid)?;
-            let tr = &coarse.trajectory;
-            let state = |time: f64| tr.state(time);
-            let control = |time: f64| tr.control_linear(time);
-            let costate = |tau: f64| coarse.costate(tau);
-            let warm = MultiplierGuess {
-                costate: &costate,
-                final_multipliers: &coarse.final_multipliers,
-            };
-            let fine = Pseudospectral {
-                sqp: SparseSqpSettings {
-                    prox: s.sqp.prox.min(1e-3),
-                    ..ps.sqp.clone()
-                },
-                ..ps.clone()
-            };
-            let mut r = fine
-                .solve_warm(&problem, coarse.tf, &state, &control, Some(warm), None)
-                .map_err(invalid)?;
-            r.iterations += coarse.iterations;
-            r
-        }
-    };
+    let r = ps
+        .solve_continued(&problem, tf0, &state, &control, s.coarse_nodes, None)
+        .map_err(invalid)?;
     Ok(ReferenceTransfer {
         status: r.status,
         tf: r.tf,

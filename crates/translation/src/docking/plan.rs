@@ -1,6 +1,7 @@
 //! Planning a [`Docking`] with the generic IDVD planner, and checking the result by flying the
 //! chaser and the target forward together.
 use super::model::{DockingCurves, DockingProblem};
+use super::reference::DockingOcp;
 use super::{Docking, DockingMode};
 use crate::transfer::TransferError;
 use attitude::time_optimal::attitude_error_deg;
@@ -11,6 +12,7 @@ use flatness_core::trajectory::linspace;
 use flatness_core::{Quadratic, Trajectory};
 use serde::Serialize;
 use solvers::idvd::{plan, Feasibility, PlanSettings};
+use solvers::OptimalControlProblem;
 use solvers::SqpStatus;
 
 /// Settings of a docking plan.
@@ -247,22 +249,16 @@ impl DockingSolution {
     /// Check the docking independently of the planner: the chaser's translation
     /// (Clohessy-Wiltshire, the body force turned by the flown attitude) and rotation (Euler's
     /// equations, with the frame's rotation where modelled) integrated forward under the planned
-    /// force and torque, in `tau` (Dormand-Prince, relative tolerance 1e-12), and the target's
-    /// torque-free motion integrated on its own to `t_f`; then the ports, attitudes and rates
-    /// compared, and the bounds and the keep-out distance sampled (4001 points and the
+    /// force and torque together with the target's torque-free motion, in `tau`
+    /// (Dormand-Prince, relative tolerance 1e-12; the target is not the planner's Taylor
+    /// propagation but integrated anew); then the ports, attitudes and rates compared, and the bounds and the keep-out distance sampled (4001 points and the
     /// evaluation points in the continuous mode, the evaluation points in the paper's).
     pub fn verify(&self) -> Result<DockingCheck, TransferError> {
         let d = self.problem.docking();
-        let n = d.mean_motion;
-        let frame = |t: f64| {
-            let h = 0.5 * n * t;
-            Quat::new(0.0, 0.0, h.sin(), h.cos())
-        };
-        // chaser state: [r (3), v (3), q (4), w (3)]
-        let mut x0 = d.r0.to_vec();
-        x0.extend(d.v0);
-        x0.extend(d.q0.to_array());
-        x0.extend(d.w0);
+        // chaser and target flown together, the planned body force and torque as the
+        // controls of the pseudospectral model's dynamics (states [r, v, q, omega, p,
+        // omega_t (, t)]), in tau: dx/dtau = f(x, u(tau)) / lambda(tau)
+        let ocp = DockingOcp::new(d, self.tf.max(1e-9))?;
         let tol = Tolerances {
             rtol: 1e-12,
             atol: 1e-14,
@@ -272,67 +268,31 @@ impl DockingSolution {
             |tau, x, dx| {
                 let tau = tau.clamp(0.0, 1.0);
                 let (_, _, _, _, f_b, torque) = self.chaser(tau);
+                let u = [f_b[0], f_b[1], f_b[2], torque[0], torque[1], torque[2]];
+                ocp.dynamics(x, &u, dx);
                 let lam = self.lambda(tau)[0];
-                let q = Quat::new(x[6], x[7], x[8], x[9]);
-                let q = q * (1.0 / q.norm_sq().sqrt());
-                // the body force in the CW frame (through the inertial frame when modelled)
-                let mut f = q.rotate(f_b);
-                if d.frame_rotation {
-                    f = frame(self.time(tau)).conj().rotate(f);
-                }
-                let (r, v) = ([x[0], x[1], x[2]], [x[3], x[4], x[5]]);
-                dx[0] = v[0];
-                dx[1] = v[1];
-                dx[2] = v[2];
-                dx[3] = 3.0 * n * n * r[0] + 2.0 * n * v[1] + f[0] / d.mass;
-                dx[4] = -2.0 * n * v[0] + f[1] / d.mass;
-                dx[5] = -n * n * r[2] + f[2] / d.mass;
-                let mut att = [0.0; 7];
-                d.chaser_body.state_derivative(&x[6..], torque, &mut att);
-                dx[6..].copy_from_slice(&att);
                 for v in dx.iter_mut() {
                     *v /= lam;
                 }
             },
             0.0,
-            &x0,
+            &ocp.initial_state(),
             1.0,
             tol,
         )?;
-        // the target on its own
-        let mut y0 = d.target_q0.to_array().to_vec();
-        y0.extend(d.target_w0);
-        let y = integrate(
-            |_, y, dy| d.target_body.state_derivative(y, [0.0; 3], dy),
-            0.0,
-            &y0,
-            self.tf,
-            tol,
-        )?;
-        let p = Quat::new(y[0], y[1], y[2], y[3]);
-        let p = p * (1.0 / p.norm_sq().sqrt());
-        let wt = [y[4], y[5], y[6]];
-        let q = Quat::new(x[6], x[7], x[8], x[9]);
-        let q = q * (1.0 / q.norm_sq().sqrt());
-        let wc = [x[10], x[11], x[12]];
-        let (r, v) = ([x[0], x[1], x[2]], [x[3], x[4], x[5]]);
-        // ports and their velocities, inertial then (with the frame's rotation) in CW
-        let (pt, pc) = (p.rotate(d.target_port), q.rotate(d.chaser_port));
-        let (wt_w, wc_w) = (p.rotate(wt), q.rotate(wc));
-        let (mut port_t, mut port_t_v) = (pt, cross(wt_w, pt));
-        let (mut off_c, mut off_c_v) = (pc, cross(wc_w, pc));
-        if d.frame_rotation {
-            let f = frame(self.tf).conj();
-            let nz = [0.0, 0.0, n];
-            port_t = f.rotate(pt);
-            port_t_v = sub(f.rotate(port_t_v), cross(nz, port_t));
-            off_c = f.rotate(pc);
-            off_c_v = sub(f.rotate(off_c_v), cross(nz, off_c));
-        }
-        let port_c: [f64; 3] = std::array::from_fn(|i| r[i] + off_c[i]);
-        let port_c_v: [f64; 3] = std::array::from_fn(|i| v[i] + off_c_v[i]);
-        let port_position_error_m = norm(sub(port_c, port_t));
-        let port_velocity_error_mps = norm(sub(port_c_v, port_t_v));
+        let unit = |a: &[f64]| {
+            let q = Quat::new(a[0], a[1], a[2], a[3]);
+            q * (1.0 / q.norm_sq().sqrt())
+        };
+        let (q, p) = (unit(&x[6..10]), unit(&x[13..17]));
+        let wt_w = p.rotate([x[17], x[18], x[19]]);
+        let wc_w = q.rotate([x[10], x[11], x[12]]);
+        // the ports and their velocities: the model's end conditions on the flown state
+        let (dp, dv) = ocp.port_mismatch(&x);
+        let port_position_error_m = norm(dp);
+        let port_velocity_error_mps = norm(dv);
+        // (the speed scale of the relative test: the target port's)
+        let port_t_v = cross(wt_w, p.rotate(d.target_port));
         let (attitude_error_deg, rate_error_degps) = match d.mode {
             DockingMode::Full { q_dock } => (
                 Some(attitude_error_deg(q, p * q_dock)),

@@ -17,7 +17,7 @@ use flatness_core::integrate::{integrate, Tolerances};
 use flatness_core::{Scalar, Trajectory};
 use nalgebra::Vector3;
 use serde::Serialize;
-use solvers::pseudospectral::{MultiplierGuess, Trajectory as NodeTrajectory};
+use solvers::pseudospectral::Trajectory as NodeTrajectory;
 use solvers::{Collocation, OptimalControlProblem, Pseudospectral, SparseSqpSettings, SqpStatus};
 use std::time::Instant;
 
@@ -73,7 +73,7 @@ impl DockingOcp {
 
     /// The port mismatch `(position, velocity)` in the CW frame, chaser minus target, of a
     /// state.
-    fn port_mismatch<T: Scalar>(&self, x: &[T]) -> ([T; 3], [T; 3]) {
+    pub(super) fn port_mismatch<T: Scalar>(&self, x: &[T]) -> ([T; 3], [T; 3]) {
         let d = &self.docking;
         let v3 = |a: [f64; 3]| a.map(T::cst);
         let (q, p) = (quat(&x[6..10]), quat(&x[13..17]));
@@ -297,39 +297,9 @@ pub fn solve_reference(
         sqp: s.sqp.clone(),
     };
     let invalid = |e: solvers::SolverError| TransferError::Invalid(e.to_string());
-    let r = match s.coarse_nodes.filter(|&c| c < s.nodes) {
-        None => ps
-            .solve(&problem, tf0, &state, &control, None)
-            .map_err(invalid)?,
-        Some(c) => {
-            let coarse = Pseudospectral {
-                nodes: c,
-                ..ps.clone()
-            }
-            .solve(&problem, tf0, &state, &control, None)
-            .map_err(invalid)?;
-            let tr = &coarse.trajectory;
-            let state = |time: f64| tr.state(time);
-            let control = |time: f64| tr.control_linear(time);
-            let costate = |tau: f64| coarse.costate(tau);
-            let warm = MultiplierGuess {
-                costate: &costate,
-                final_multipliers: &coarse.final_multipliers,
-            };
-            let fine = Pseudospectral {
-                sqp: SparseSqpSettings {
-                    prox: s.sqp.prox.min(1e-3),
-                    ..ps.sqp.clone()
-                },
-                ..ps.clone()
-            };
-            let mut r = fine
-                .solve_warm(&problem, coarse.tf, &state, &control, Some(warm), None)
-                .map_err(invalid)?;
-            r.iterations += coarse.iterations;
-            r
-        }
-    };
+    let r = ps
+        .solve_continued(&problem, tf0, &state, &control, s.coarse_nodes, None)
+        .map_err(invalid)?;
     Ok(ReferenceDocking {
         status: r.status,
         tf: r.tf,
