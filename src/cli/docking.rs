@@ -5,8 +5,8 @@ use super::solve::{
     failed, median, timed, Check, DockingReport, Outcome, Rows, SolveOptions, Summary,
 };
 use super::spec::{
-    body, inertia, planner_keys, MAX_ITER, MAX_MEAN_MOTION, MAX_NODES, MAX_RATE, MIN_NODES,
-    TIME_SCALE, TRANSLATION_MAGNITUDE,
+    body, inertia, mass_and_force, planner_keys, reference_settings_with, PsDefaults,
+    MAX_MEAN_MOTION, MAX_RATE, TIME_SCALE,
 };
 use super::CliError;
 use attitude::Quat;
@@ -141,31 +141,7 @@ pub fn docking_spec(top: &Section) -> Result<DockingSpec, SpecError> {
         ));
     }
     let c = top.section_req("chaser", CHASER_KEYS)?;
-    let (lo, hi) = TRANSLATION_MAGNITUDE;
-    let mass = c.number_req("mass")?;
-    if !(lo..=hi).contains(&mass) {
-        return Err(err(
-            &c.key("mass"),
-            format!(
-                "must lie in {}..{} kg, got {}",
-                short(lo),
-                short(hi),
-                short(mass)
-            ),
-        ));
-    }
-    let force_max = c.vector_req::<3>("force_max")?;
-    if force_max.iter().any(|f| !(lo..=hi).contains(f)) {
-        return Err(err(
-            &c.key("force_max"),
-            format!(
-                "each bound must lie in {}..{} N, got {}",
-                short(lo),
-                short(hi),
-                short_list(&force_max)
-            ),
-        ));
-    }
+    let (mass, force_max) = mass_and_force(&c)?;
     let (chaser_body, torque_bounds) = body(&c)?;
     let chaser_port = length(&c, "port", true)?;
     let r0 = length(&c, "r0", true)?;
@@ -304,35 +280,23 @@ pub fn docking_spec(top: &Section) -> Result<DockingSpec, SpecError> {
     })
 }
 
-/// The pseudospectral keys of `[method]` with the docking's defaults (40 nodes from a
-/// 20-node solve, 300 SQP iterations per stage).
+/// The docking's pseudospectral defaults: 40 nodes from a 20-node solve (nodes / 2), 300 SQP
+/// iterations per stage.
+const PS_DEFAULTS: PsDefaults = PsDefaults {
+    nodes: 40,
+    coarse: |nodes| (nodes > 20).then_some(nodes / 2),
+    max_iter: 300,
+};
+
+/// The pseudospectral keys of `[method]` with the docking's defaults.
 fn reference_settings(m: &Section) -> Result<ReferenceSettings, SpecError> {
-    let nodes = m.count("nodes", MIN_NODES, MAX_NODES)?.unwrap_or(40);
-    let collocation = match m.choice("collocation", &["gauss", "radau"])? {
-        Some("radau") => solvers::Collocation::Radau,
-        _ => solvers::Collocation::Gauss,
-    };
-    let coarse_nodes = match m.count("coarse_nodes", 0, MAX_NODES)? {
-        Some(0) => None,
-        Some(c) if c < MIN_NODES || c >= nodes => {
-            return Err(err(
-                &m.key("coarse_nodes"),
-                format!(
-                    "must be 0 (no continuation) or {MIN_NODES}..{} (below method.nodes), got {c}",
-                    nodes - 1
-                ),
-            ))
-        }
-        Some(c) => Some(c),
-        None => (nodes > 20).then_some(nodes / 2),
-    };
-    let max_iter = m.count("max_iter", 1, MAX_ITER)?.unwrap_or(300);
+    let r = reference_settings_with(m, &PS_DEFAULTS)?;
     Ok(ReferenceSettings {
-        collocation,
-        nodes,
-        coarse_nodes,
-        sqp: solvers::SparseSqpSettings::default().max_iter(max_iter),
-        ..Default::default()
+        collocation: r.collocation,
+        nodes: r.nodes,
+        coarse_nodes: r.coarse_nodes,
+        sqp: r.sqp,
+        ..ReferenceSettings::default()
     })
 }
 

@@ -576,9 +576,34 @@ fn pins(m: &Section, order: usize, man: &Maneuver) -> Result<Vec<Pin>, SpecError
     Ok(pins)
 }
 
+/// The defaults of the pseudospectral keys of `[method]`.
+pub(super) struct PsDefaults {
+    /// Collocation nodes.
+    pub(super) nodes: usize,
+    /// The coarse mesh for a given number of nodes.
+    pub(super) coarse: fn(usize) -> Option<usize>,
+    /// SQP iterations per stage.
+    pub(super) max_iter: usize,
+}
+
+/// The slew's and the transfer's defaults: 100 nodes from a 25-node solve, 150 iterations.
+const PS_DEFAULTS: PsDefaults = PsDefaults {
+    nodes: 100,
+    coarse: |nodes| (nodes > DEFAULT_COARSE).then_some(DEFAULT_COARSE),
+    max_iter: 150,
+};
+
 /// The pseudospectral keys of `[method]`.
 fn reference_settings(m: &Section) -> Result<ReferenceSettings, SpecError> {
-    let nodes = m.count("nodes", MIN_NODES, MAX_NODES)?.unwrap_or(100);
+    reference_settings_with(m, &PS_DEFAULTS)
+}
+
+/// The pseudospectral keys of `[method]` with the given defaults.
+pub(super) fn reference_settings_with(
+    m: &Section,
+    d: &PsDefaults,
+) -> Result<ReferenceSettings, SpecError> {
+    let nodes = m.count("nodes", MIN_NODES, MAX_NODES)?.unwrap_or(d.nodes);
     let collocation = match m.choice("collocation", &["gauss", "radau"])? {
         Some("radau") => solvers::Collocation::Radau,
         _ => solvers::Collocation::Gauss,
@@ -595,10 +620,9 @@ fn reference_settings(m: &Section) -> Result<ReferenceSettings, SpecError> {
             ))
         }
         Some(c) => Some(c),
-        // (the default continues from 25 nodes when there are more)
-        None => (nodes > DEFAULT_COARSE).then_some(DEFAULT_COARSE),
+        None => (d.coarse)(nodes),
     };
-    let max_iter = m.count("max_iter", 1, MAX_ITER)?.unwrap_or(150);
+    let max_iter = m.count("max_iter", 1, MAX_ITER)?.unwrap_or(d.max_iter);
     Ok(ReferenceSettings {
         collocation,
         nodes,
@@ -618,11 +642,11 @@ pub const TIME_SCALE: (f64, f64) = (1e-4, 1e7);
 /// Largest mean motion, rad/s.
 pub const MAX_MEAN_MOTION: f64 = 1.0;
 
-/// The `model = "translation"` spec.
-fn translation_spec(top: &Section) -> Result<TranslationSpec, SpecError> {
-    let v = top.section_req("vehicle", VEHICLE_KEYS)?;
-    let mass = v.number_req("mass")?;
+/// `mass` (kg) and the per-axis `force_max` (N) of a vehicle's section, within
+/// [`TRANSLATION_MAGNITUDE`].
+pub(super) fn mass_and_force(v: &Section) -> Result<(f64, [f64; 3]), SpecError> {
     let (lo, hi) = TRANSLATION_MAGNITUDE;
+    let mass = v.number_req("mass")?;
     if !(lo..=hi).contains(&mass) {
         return Err(err(
             &v.key("mass"),
@@ -646,6 +670,14 @@ fn translation_spec(top: &Section) -> Result<TranslationSpec, SpecError> {
             ),
         ));
     }
+    Ok((mass, force_max))
+}
+
+/// The `model = "translation"` spec.
+fn translation_spec(top: &Section) -> Result<TranslationSpec, SpecError> {
+    let v = top.section_req("vehicle", VEHICLE_KEYS)?;
+    let (mass, force_max) = mass_and_force(&v)?;
+    let (lo, hi) = TRANSLATION_MAGNITUDE;
     let force_norm_max = v.number("force_norm_max")?;
     if let Some(n) = force_norm_max {
         if !(lo..=hi).contains(&n) {
