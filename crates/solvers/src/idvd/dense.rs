@@ -15,6 +15,10 @@ const NEAR_ACTIVE: f64 = 1e-3;
 /// Grid maxima of a control within this fraction of its largest grid value are refined to
 /// the continuous maximum.
 const REFINE_NEAR: f64 = 1e-4;
+/// Grid maxima of a series' violation within this (relative) distance of its bound are
+/// refined to the continuous maximum: a peak of a few grid intervals' width can rise several
+/// percent above its highest grid value.
+const REFINE_WINDOW: f64 = 0.1;
 /// Fewest intervals of the dense grid of the continuous check (its spacing in `tau` at most
 /// 1/240, what `dense_factor = 10` gives at 25 evaluation points).
 const MIN_DENSE_INTERVALS: usize = 240;
@@ -131,17 +135,23 @@ pub(crate) fn dense_check<M: FlatProblem>(
         }
     }
     let mut worst = viol.iter().copied().fold(0.0, f64::max);
-    let violation_at = |tau: f64| {
-        profile.slacks(tau, &mut s);
-        s.iter().map(|v| -v).fold(f64::NEG_INFINITY, f64::max)
-    };
-    for (t, v) in continuous_maxima(&viol, &grid.taus, violation_at) {
-        worst = worst.max(v);
-        profile
-            .controls_at(&model.point(t), t, &mut u)
-            .map_err(PlanError::Model)?;
-        for (m, x) in max_abs.iter_mut().zip(&u) {
-            *m = m.max(x.abs());
+    // each series' own maxima (the largest violation over all series would hide a series'
+    // peak next to another series that is active)
+    let slacks = grid_slacks(profile, grid, ns)?;
+    for (series, sl) in slacks.iter().enumerate() {
+        let series_viol: Vec<f64> = sl.iter().map(|v| -v).collect();
+        let violation_at = |tau: f64| {
+            profile.slacks(tau, &mut s);
+            -s[series]
+        };
+        for (t, v) in continuous_maxima(&series_viol, &grid.taus, violation_at) {
+            worst = worst.max(v);
+            profile
+                .controls_at(&model.point(t), t, &mut u)
+                .map_err(PlanError::Model)?;
+            for (m, x) in max_abs.iter_mut().zip(&u) {
+                *m = m.max(x.abs());
+            }
         }
     }
     Ok(DenseCheck {
@@ -210,8 +220,8 @@ pub(crate) fn exchange<M: FlatProblem>(
 }
 
 /// Local maxima of the violation between dense-grid points, refined by Brent's method to
-/// the continuous maximum: `(tau, violation)` for each candidate within 1e-2 of the bound,
-/// plus the end points when they violate.
+/// the continuous maximum: `(tau, violation)` for each candidate within [`REFINE_WINDOW`]
+/// of the bound, plus the end points when they violate.
 pub(crate) fn continuous_maxima(
     viol: &[f64],
     dense: &[f64],
@@ -222,7 +232,7 @@ pub(crate) fn continuous_maxima(
     for j in 0..n {
         let left = j == 0 || viol[j] >= viol[j - 1];
         let right = j + 1 == n || viol[j] >= viol[j + 1];
-        if !(left && right) || viol[j] < -1e-2 {
+        if !(left && right) || viol[j] < -REFINE_WINDOW {
             continue;
         }
         let (a, b) = (dense[j.saturating_sub(1)], dense[(j + 1).min(n - 1)]);
