@@ -9,7 +9,7 @@ use translation::docking::{
 };
 use translation::TransferError;
 
-/// The case of Boyarko, Yakimenko & Romano (2011) as posed in the docking issue: circular orbit
+/// The case of Boyarko, Yakimenko & Romano (2011), as in `examples/docking.toml`: circular orbit
 /// a = 7071 km, 100 kg chaser with 0.1 N per body axis and 1 N m per axis, both bodies
 /// diag(1000, 2000, 1000) kg m^2, ports (0, 1.01, 0) m, keep-out 2 m, chaser from (0, -10, 0) m
 /// at rest, target tumbling at (0, 0.0349, 0.017453) rad/s.
