@@ -8,6 +8,10 @@
 //! the screened working set: the planner's f64 reverse-mode tangents against the dual-number
 //! reference in the same run.
 //!
+//! The `argmin` group runs one SQP solve of the order-5 and order-7 planner NLPs (50 points,
+//! the first start) directly and under argmin's `Executor`: the direct call is the baseline
+//! of the executor's overhead.
+//!
 //! `cargo bench --bench slew`
 // the allocator `idvd` runs with (the `mimalloc` feature; `--no-default-features` for the
 // system allocator)
@@ -20,8 +24,9 @@ use idvd::attitude::slew::{solve, Feasibility, QpBackend, SlewProblem, SlewSetti
 use idvd::core::trajectory::linspace;
 use idvd::core::{FlatProblem, SpeedLawKind};
 use idvd::paper::PAPER;
+use idvd::solvers::argmin_sqp::{ArgminSqp, SqpIterState};
 use idvd::solvers::idvd::{starts, HandWritten, IdvdNlp, Layout, Objective};
-use idvd::solvers::Nlp;
+use idvd::solvers::{Nlp, Sqp, SqpSettings};
 use nalgebra::DMatrix;
 
 fn jacobian(c: &mut Criterion) {
@@ -128,5 +133,39 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, jacobian, bench);
+fn argmin_overhead(c: &mut Criterion) {
+    use argmin::core::Executor;
+    let m = PAPER[0].maneuver();
+    let mut g = c.benchmark_group("argmin");
+    for order in [5usize, 7] {
+        let problem = SlewProblem::new(&m, order).unwrap();
+        let layout = Layout::new(problem.boundary_len(), SpeedLawKind::Eq20, &[]).unwrap();
+        let x0 = starts(&problem, &layout, 1, 1, false).unwrap()[0].clone();
+        let hand = HandWritten(&problem);
+        let nlp = || IdvdNlp::new(&hand, &layout, Objective::Time, linspace(50));
+        let settings = SqpSettings::default();
+        let direct = || Sqp::new(settings.clone()).solve(&mut nlp(), &x0, None);
+        let executor = || {
+            Executor::new(nlp(), ArgminSqp::new(Sqp::new(settings.clone())))
+                .configure(|s: SqpIterState| s.param(x0.clone()))
+                .run()
+                .unwrap()
+                .solver
+                .result()
+                .unwrap()
+        };
+        // the two paths make the same iterations
+        assert_eq!(direct().x, executor().x);
+        g.bench_function(BenchmarkId::new(format!("order{order}_direct"), 50), |b| {
+            b.iter(|| direct().f)
+        });
+        g.bench_function(
+            BenchmarkId::new(format!("order{order}_executor"), 50),
+            |b| b.iter(|| executor().f),
+        );
+    }
+    g.finish();
+}
+
+criterion_group!(benches, jacobian, bench, argmin_overhead);
 criterion_main!(benches);

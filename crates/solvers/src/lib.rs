@@ -38,6 +38,7 @@
 //! ```
 
 #![warn(missing_docs)]
+pub mod argmin_sqp;
 pub mod clarabel_qp;
 pub mod collocation;
 pub mod condensed;
@@ -64,5 +65,6 @@ pub use qp::{DenseQp, QpSolution, QpSolver};
 pub use scaled::Scaled;
 pub use sparse_sqp::{SparseNlp, SparseSqp, SparseSqpSettings};
 pub use sqp::{
-    HessianApproximation, Iteration, KktResiduals, Observer, Sqp, SqpResult, SqpSettings, SqpStatus,
+    HessianApproximation, Iteration, KktResiduals, Observer, Sqp, SqpResult, SqpSettings, SqpState,
+    SqpStatus,
 };

@@ -14,6 +14,7 @@ use crate::qp::{DenseQp, QpSolver};
 use crate::SolverError;
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
+use std::collections::VecDeque;
 
 /// How a solve ended.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -189,6 +190,36 @@ impl Default for SqpSettings {
 }
 
 impl SqpSettings {
+    /// Check every field: tolerances positive and finite, the Armijo constant in `(0, 1)`,
+    /// the elastic penalty positive, the stall change not negative. The error names the field.
+    pub fn validate(&self) -> Result<(), SolverError> {
+        let positive = |name: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(SolverError::Invalid(format!(
+                    "SqpSettings::{name} must be positive and finite, got {v}"
+                )))
+            }
+        };
+        positive("tol", self.tol)?;
+        positive("feas_tol", self.feas_tol)?;
+        positive("elastic_penalty", self.elastic_penalty)?;
+        if !(self.armijo > 0.0 && self.armijo < 1.0) {
+            return Err(SolverError::Invalid(format!(
+                "SqpSettings::armijo must be in (0, 1), got {}",
+                self.armijo
+            )));
+        }
+        if !(self.stall_change.is_finite() && self.stall_change >= 0.0) {
+            return Err(SolverError::Invalid(format!(
+                "SqpSettings::stall_change must be finite and >= 0, got {}",
+                self.stall_change
+            )));
+        }
+        Ok(())
+    }
+
     /// Set the iteration limit.
     pub fn max_iter(mut self, v: usize) -> Self {
         self.max_iter = v;
@@ -220,6 +251,7 @@ pub struct Sqp<Q: QpSolver = GoldfarbIdnani> {
     pub qp: Q,
 }
 
+#[derive(Debug, Clone)]
 struct Point {
     x: DVector<f64>,
     f: f64,
@@ -350,6 +382,141 @@ impl Sqp<GoldfarbIdnani> {
     }
 }
 
+/// The state of an SQP solve between iterations: the iterate, the quasi-Newton model, the
+/// multipliers, the merit function's penalty and the best point seen.
+///
+/// Made by [`Sqp::init`], advanced by [`Sqp::next_iter`] and turned into an [`SqpResult`] by
+/// [`SqpState::into_result`]; [`Sqp::solve`] is that loop. Driving it yourself (as
+/// [`crate::argmin_sqp`] does for argmin's `Executor`) gives the same iterates.
+#[derive(Debug, Clone)]
+pub struct SqpState {
+    n: usize,
+    m_eq: usize,
+    m_in: usize,
+    lb: Vec<f64>,
+    ub: Vec<f64>,
+    x: DVector<f64>,
+    cur: Point,
+    /// quasi-Newton (or convexified exact) Hessian of the Lagrangian
+    b: DMatrix<f64>,
+    /// penalty of the l1 merit function
+    mu: f64,
+    y_eq: Vec<f64>,
+    /// multipliers of all inequality rows (zero outside the last working set)
+    y_in: Vec<f64>,
+    /// (x, grad L) of the last accepted iterate, for the BFGS update
+    prev: Option<(DVector<f64>, DVector<f64>)>,
+    /// (x, f, max violation, KKT residuals) of the best iterate seen
+    best: Option<(Vec<f64>, f64, f64, KktResiduals)>,
+    g: DVector<f64>,
+    kkt: KktResiduals,
+    iterations: usize,
+    evaluations: usize,
+    jacobians: usize,
+    /// consecutive short steps and the objective before them
+    short_steps: usize,
+    f_before_short: f64,
+    /// (f, violation) of the last accepted iterates, for the non-monotone reference
+    history: VecDeque<(f64, f64)>,
+    /// the structure of a sparse Jacobian, if the problem gives one
+    sparse: Option<Vec<(usize, usize)>>,
+    jac_values: Vec<f64>,
+    /// iterations a row violated at a rejected full step stays in the working set
+    sticky: Vec<usize>,
+    /// (variable, sign) of every finite bound, as QP rows
+    bound_rows: Vec<(usize, f64)>,
+    /// bound rows active in the last QP
+    bound_active: Vec<bool>,
+    /// the data of the last iteration that solved a QP, until taken
+    last_iteration: Option<Iteration>,
+}
+
+impl SqpState {
+    /// Iterations made so far.
+    pub fn iterations(&self) -> usize {
+        self.iterations
+    }
+
+    /// The current iterate.
+    pub fn x(&self) -> &[f64] {
+        self.x.as_slice()
+    }
+
+    /// Objective at the current iterate.
+    pub fn f(&self) -> f64 {
+        self.cur.f
+    }
+
+    /// Largest constraint violation at the current iterate.
+    pub fn violation(&self) -> f64 {
+        violation(&self.cur).1
+    }
+
+    /// KKT residuals of the last iteration that solved a QP.
+    pub fn kkt(&self) -> KktResiduals {
+        self.kkt
+    }
+
+    /// The log line of the last iteration if it solved a QP (an iteration that restarts the
+    /// quasi-Newton model has none); taking it clears it.
+    pub fn take_iteration(&mut self) -> Option<Iteration> {
+        self.last_iteration.take()
+    }
+
+    /// The result of a solve that ended with `status`: the last iterate when converged, else
+    /// the best one seen (feasible before infeasible, then by objective).
+    pub fn into_result(self, status: SqpStatus) -> SqpResult {
+        let hessian = self.b.transpose().as_slice().to_vec();
+        let last = self.x.as_slice().to_vec();
+        let (x, f, kkt) = match self.best {
+            Some((bx, bf, _, bk)) if !status.is_converged() => (bx, bf, bk),
+            _ => (last.clone(), self.cur.f, self.kkt),
+        };
+        SqpResult {
+            status,
+            x,
+            f,
+            kkt,
+            y_eq: self.y_eq,
+            y_in: self.y_in,
+            iterations: self.iterations,
+            evaluations: self.evaluations,
+            jacobians: self.jacobians,
+            hessian,
+            last,
+        }
+    }
+
+    /// `x` projected onto the variable bounds.
+    fn clamp(&self, x: &DVector<f64>) -> DVector<f64> {
+        clamp_to(&self.lb, &self.ub, x)
+    }
+}
+
+fn clamp_to(lb: &[f64], ub: &[f64], x: &DVector<f64>) -> DVector<f64> {
+    DVector::from_iterator(
+        x.len(),
+        (0..x.len()).map(|i| x[i].clamp(lb[i], ub[i].max(lb[i]))),
+    )
+}
+
+/// A start that could not be evaluated, as a result with no iterations.
+fn failed_start(status: SqpStatus, x0: &[f64], m_eq: usize, m_in: usize) -> Box<SqpResult> {
+    Box::new(SqpResult {
+        status,
+        f: f64::NAN,
+        kkt: KktResiduals::default(),
+        y_eq: vec![0.0; m_eq],
+        y_in: vec![0.0; m_in],
+        x: x0.to_vec(),
+        iterations: 0,
+        evaluations: 0,
+        jacobians: 0,
+        hessian: vec![],
+        last: x0.to_vec(),
+    })
+}
+
 impl<Q: QpSolver> Sqp<Q> {
     /// SQP with a chosen QP backend.
     pub fn with_qp(settings: SqpSettings, qp: Q) -> Self {
@@ -375,489 +542,489 @@ impl<Q: QpSolver> Sqp<Q> {
         hessian: Option<&[f64]>,
         mut observer: Option<&mut dyn Observer>,
     ) -> SqpResult {
+        let mut state = match self.init(prob, x0, hessian) {
+            Ok(state) => state,
+            Err(failed) => return *failed,
+        };
+        let mut status = SqpStatus::MaxIterations;
+        while state.iterations < self.settings.max_iter {
+            let end = self.next_iter(prob, &mut state);
+            if let (Some(obs), Some(it)) = (observer.as_deref_mut(), state.take_iteration()) {
+                obs.observe(&it);
+            }
+            if let Some(end) = end {
+                status = end;
+                break;
+            }
+        }
+        state.into_result(status)
+    }
+
+    /// The state at `x0` (projected onto the bounds), with the quasi-Newton model started
+    /// from `hessian` (row-major `n x n`) or the identity. A start of the wrong size, not
+    /// finite, or where the problem cannot be evaluated, and settings that fail
+    /// [`SqpSettings::validate`], are returned as a finished result.
+    pub fn init<P: Nlp>(
+        &self,
+        prob: &mut P,
+        x0: &[f64],
+        hessian: Option<&[f64]>,
+    ) -> Result<SqpState, Box<SqpResult>> {
         let dims = prob.dims();
         let (n, m_eq, m_in) = (dims.n, dims.m_eq, dims.m_in);
         let (lb, ub) = prob.bounds();
-        let s = self.settings.clone();
-        let fail = |status: SqpStatus, x: Vec<f64>| SqpResult {
-            status,
-            f: f64::NAN,
-            kkt: KktResiduals::default(),
-            y_eq: vec![0.0; m_eq],
-            y_in: vec![0.0; m_in],
-            x,
-            iterations: 0,
-            evaluations: 0,
-            jacobians: 0,
-            hessian: vec![],
-            last: x0.to_vec(),
-        };
+        if let Err(e) = self.settings.validate() {
+            let status = SqpStatus::EvaluationError(e.to_string());
+            return Err(failed_start(status, x0, m_eq, m_in));
+        }
         if x0.len() != n || lb.len() != n || ub.len() != n {
-            return fail(
-                SqpStatus::EvaluationError(format!("x0 has {} entries, problem has {n}", x0.len())),
-                x0.to_vec(),
-            );
+            let msg = format!("x0 has {} entries, problem has {n}", x0.len());
+            return Err(failed_start(
+                SqpStatus::EvaluationError(msg),
+                x0,
+                m_eq,
+                m_in,
+            ));
         }
         if x0.iter().any(|v| !v.is_finite()) {
-            return fail(
-                SqpStatus::EvaluationError("non-finite starting point".into()),
-                x0.to_vec(),
-            );
+            let msg = "non-finite starting point".to_string();
+            return Err(failed_start(
+                SqpStatus::EvaluationError(msg),
+                x0,
+                m_eq,
+                m_in,
+            ));
         }
-        let clamp = |x: &DVector<f64>| {
-            DVector::from_iterator(n, (0..n).map(|i| x[i].clamp(lb[i], ub[i].max(lb[i]))))
-        };
-        let mut x = clamp(&DVector::from_column_slice(x0));
-        let mut evals = 0usize;
-        let mut jacs = 0usize;
-        let mut cur = match evaluate(prob, &x, m_eq, m_in) {
-            Ok(p) => p,
-            Err(e) => return fail(SqpStatus::EvaluationError(e.to_string()), x0.to_vec()),
-        };
-        evals += 1;
-        let mut b = match hessian {
+        let x = clamp_to(&lb, &ub, &DVector::from_column_slice(x0));
+        let cur = evaluate(prob, &x, m_eq, m_in)
+            .map_err(|e| failed_start(SqpStatus::EvaluationError(e.to_string()), x0, m_eq, m_in))?;
+        let b = match hessian {
             Some(h) if h.len() == n * n && h.iter().all(|v| v.is_finite()) => {
                 clamp_spectrum(DMatrix::from_row_slice(n, n, h), 1e-8)
             }
             _ => DMatrix::<f64>::identity(n, n),
         };
-        let mut mu = 1.0f64;
-        let mut y_in_full = vec![0.0; m_in];
-        let mut y_eq = vec![0.0; m_eq];
-        let mut prev: Option<(DVector<f64>, DVector<f64>)> = None; // (x, grad L) for BFGS
-        let mut best: Option<(Vec<f64>, f64, f64, KktResiduals)> = None;
-        let mut g = DVector::zeros(n);
-        let mut status = SqpStatus::MaxIterations;
-        let mut kkt = KktResiduals::default();
-        let mut iterations = 0;
-        // consecutive short steps and the objective before them
-        let mut short_steps = 0usize;
-        // (f, violation) of the last accepted iterates, for the non-monotone reference
-        let mut history: std::collections::VecDeque<(f64, f64)> = std::collections::VecDeque::new();
-        let mut f_before_short = f64::INFINITY;
         let sparse = prob
             .jacobian_structure()
             .filter(|st| st.iter().all(|&(r, c)| r < m_eq + m_in && c < n));
-        let mut jac_values = vec![0.0; sparse.as_ref().map_or(0, |s| s.len())];
-        // rows violated at a rejected full step join the next working set
-        let mut sticky = vec![0usize; m_in]; // iterations a row stays in the working set
-        let mut bounds_rows: Vec<(usize, f64)> = Vec::new(); // (var, sign) for finite bounds
+        let jac_values = vec![0.0; sparse.as_ref().map_or(0, |s| s.len())];
+        let mut bound_rows = Vec::new();
         for i in 0..n {
             if lb[i].is_finite() {
-                bounds_rows.push((i, 1.0));
+                bound_rows.push((i, 1.0));
             }
             if ub[i].is_finite() {
-                bounds_rows.push((i, -1.0));
+                bound_rows.push((i, -1.0));
             }
         }
-        // bound rows active in the last QP
-        let mut bound_active = vec![false; bounds_rows.len()];
-        for k in 0..s.max_iter {
-            iterations = k + 1;
-            // working set: screened rows, plus violated rows and rows with multipliers
-            let mut work = prob.working_set(x.as_slice(), cur.c_in.as_slice());
-            let mut inw = vec![false; m_in];
-            for &r in &work {
-                if r < m_in {
-                    inw[r] = true;
-                }
+        let bound_active = vec![false; bound_rows.len()];
+        Ok(SqpState {
+            n,
+            m_eq,
+            m_in,
+            lb,
+            ub,
+            x,
+            cur,
+            b,
+            mu: 1.0,
+            y_eq: vec![0.0; m_eq],
+            y_in: vec![0.0; m_in],
+            prev: None,
+            best: None,
+            g: DVector::zeros(n),
+            kkt: KktResiduals::default(),
+            iterations: 0,
+            evaluations: 1,
+            jacobians: 0,
+            short_steps: 0,
+            f_before_short: f64::INFINITY,
+            history: VecDeque::new(),
+            sparse,
+            jac_values,
+            sticky: vec![0; m_in],
+            bound_rows,
+            bound_active,
+            last_iteration: None,
+        })
+    }
+
+    /// One SQP iteration: linearise at the iterate, solve the QP (elastic if inconsistent),
+    /// test the KKT conditions, and take a step accepted by the merit function (with a
+    /// second-order correction). `Some(status)` when the solve has ended; the iteration
+    /// limit is the caller's.
+    pub fn next_iter<P: Nlp>(&mut self, prob: &mut P, st: &mut SqpState) -> Option<SqpStatus> {
+        let s = &self.settings;
+        let (n, m_eq, m_in) = (st.n, st.m_eq, st.m_in);
+        let k = st.iterations;
+        st.iterations += 1;
+        // working set: screened rows, plus violated rows and rows with multipliers
+        let mut work = prob.working_set(st.x.as_slice(), st.cur.c_in.as_slice());
+        let mut inw = vec![false; m_in];
+        for &r in &work {
+            if r < m_in {
+                inw[r] = true;
             }
-            work.retain(|&r| r < m_in);
-            for r in 0..m_in {
-                if !inw[r] && (y_in_full[r] > 0.0 || cur.c_in[r] < 0.0 || sticky[r] > 0) {
-                    inw[r] = true;
-                    work.push(r);
-                }
+        }
+        work.retain(|&r| r < m_in);
+        for (r, in_work) in inw.iter_mut().enumerate() {
+            if !*in_work && (st.y_in[r] > 0.0 || st.cur.c_in[r] < 0.0 || st.sticky[r] > 0) {
+                *in_work = true;
+                work.push(r);
             }
-            sticky.iter_mut().for_each(|v| *v = v.saturating_sub(1));
-            work.sort_unstable();
-            work.dedup();
-            let mw = work.len();
-            let mut j_eq = DMatrix::zeros(m_eq, n);
-            let mut j_w = DMatrix::zeros(mw, n);
-            let jac = match &sparse {
-                // a sparse Jacobian scattered into the dense blocks of the working set
-                Some(structure) => prob
-                    .jacobian_values(x.as_slice(), &mut jac_values)
-                    .map(|_| {
-                        for (&(r, c), &v) in structure.iter().zip(&jac_values) {
-                            if r < m_eq {
-                                j_eq[(r, c)] += v;
-                            } else if let Ok(k) = work.binary_search(&(r - m_eq)) {
-                                j_w[(k, c)] += v;
-                            }
+        }
+        st.sticky.iter_mut().for_each(|v| *v = v.saturating_sub(1));
+        work.sort_unstable();
+        work.dedup();
+        let mw = work.len();
+        let mut j_eq = DMatrix::zeros(m_eq, n);
+        let mut j_w = DMatrix::zeros(mw, n);
+        let jac = match &st.sparse {
+            // a sparse Jacobian scattered into the dense blocks of the working set
+            Some(structure) => prob
+                .jacobian_values(st.x.as_slice(), &mut st.jac_values)
+                .map(|_| {
+                    for (&(r, c), &v) in structure.iter().zip(&st.jac_values) {
+                        if r < m_eq {
+                            j_eq[(r, c)] += v;
+                        } else if let Ok(k) = work.binary_search(&(r - m_eq)) {
+                            j_w[(k, c)] += v;
                         }
-                    }),
-                None => prob.jacobian(x.as_slice(), &work, &mut j_eq, &mut j_w),
+                    }
+                }),
+            None => prob.jacobian(st.x.as_slice(), &work, &mut j_eq, &mut j_w),
+        };
+        if let Err(e) = prob.gradient(st.x.as_slice(), st.g.as_mut_slice()).and(jac) {
+            return Some(SqpStatus::EvaluationError(e.to_string()));
+        }
+        st.jacobians += 1;
+        if st
+            .g
+            .as_slice()
+            .iter()
+            .chain(j_eq.as_slice())
+            .chain(j_w.as_slice())
+            .any(|v| !v.is_finite())
+        {
+            return Some(SqpStatus::EvaluationError(
+                "non-finite gradient or Jacobian".into(),
+            ));
+        }
+        let g = &st.g;
+        // BFGS update with the multipliers of the last QP (Powell damping)
+        let y_w_prev = DVector::from_iterator(mw, work.iter().map(|&r| st.y_in[r]));
+        let grad_l = g
+            - j_eq.transpose() * DVector::from_column_slice(&st.y_eq)
+            - j_w.transpose() * &y_w_prev;
+        if let (Some((xp, glp)), HessianApproximation::Bfgs) = (&st.prev, s.hessian) {
+            let sv = &st.x - xp;
+            let yv = &grad_l - glp;
+            let bs = &st.b * &sv;
+            let sbs = sv.dot(&bs);
+            let sy = sv.dot(&yv);
+            if sbs > 1e-300 && sv.norm() > 0.0 {
+                let theta = if sy >= 0.2 * sbs {
+                    1.0
+                } else {
+                    0.8 * sbs / (sbs - sy)
+                };
+                let r = &yv * theta + &bs * (1.0 - theta);
+                let sr = sv.dot(&r);
+                if sr > 1e-300 {
+                    let b = &st.b - (&bs * bs.transpose()) / sbs + (&r * r.transpose()) / sr;
+                    let b = (&b + b.transpose()) * 0.5;
+                    // repeated damping shrinks the curvature of flat directions
+                    // geometrically until rounding makes B indefinite: keep
+                    // cond(B) <= 1e8 by clamping its eigenvalues
+                    st.b = clamp_spectrum(b, 1e-8);
+                }
+            }
+        }
+        // exact Lagrangian Hessian when asked for and provided, made positive definite
+        // by reflecting negative eigenvalues (|lambda|) and flooring small ones
+        if s.hessian == HessianApproximation::Exact {
+            let mut h = DMatrix::zeros(n, n);
+            match prob.lagrangian_hessian(st.x.as_slice(), 1.0, &st.y_eq, &st.y_in, &mut h) {
+                Ok(true) if h.iter().all(|v| v.is_finite()) => st.b = positive_definite(h, 1e-8),
+                Ok(_) => {}
+                Err(e) => return Some(SqpStatus::EvaluationError(e.to_string())),
+            }
+        }
+        // QP: working rows, then bound rows
+        let nb = st.bound_rows.len();
+        let build = |elastic: bool, rhs: Option<&[f64]>| -> DenseQp {
+            let nv = if elastic { n + 1 } else { n };
+            let mut gq = DMatrix::zeros(nv, nv);
+            gq.view_mut((0, 0), (n, n)).copy_from(&st.b);
+            let mut c = DVector::zeros(nv);
+            c.rows_mut(0, n).copy_from(g);
+            let extra = if elastic { 2 } else { 0 };
+            let mut a_in = DMatrix::zeros(mw + nb + extra, nv);
+            let mut b_in = DVector::zeros(mw + nb + extra);
+            let mut a_eq = DMatrix::zeros(m_eq, nv);
+            a_eq.view_mut((0, 0), (m_eq, n)).copy_from(&j_eq);
+            let mut b_eq = -&st.cur.c_eq;
+            for (i, &r) in work.iter().enumerate() {
+                a_in.view_mut((i, 0), (1, n)).copy_from(&j_w.row(i));
+                b_in[i] = match rhs {
+                    Some(v) => v[i],
+                    None => -st.cur.c_in[r],
+                };
+                if elastic && st.cur.c_in[r] < 0.0 {
+                    // J d + c (1 - xi) >= 0
+                    a_in[(i, n)] = -st.cur.c_in[r];
+                }
+            }
+            for (i, &(v, sg)) in st.bound_rows.iter().enumerate() {
+                a_in[(mw + i, v)] = sg;
+                b_in[mw + i] = if sg > 0.0 {
+                    st.lb[v] - st.x[v]
+                } else {
+                    st.x[v] - st.ub[v]
+                };
+            }
+            if elastic {
+                gq[(n, n)] = s.elastic_penalty;
+                // J d + c (1 - xi) = 0
+                for i in 0..m_eq {
+                    a_eq[(i, n)] = -st.cur.c_eq[i];
+                }
+                b_eq = -&st.cur.c_eq;
+                a_in[(mw + nb, n)] = 1.0;
+                b_in[mw + nb] = 0.0;
+                a_in[(mw + nb + 1, n)] = -1.0;
+                b_in[mw + nb + 1] = -1.0;
+                c[n] = 0.0;
+            }
+            DenseQp {
+                g: gq,
+                c,
+                a_eq,
+                b_eq,
+                a_in,
+                b_in,
+            }
+        };
+        let mut elastic = false;
+        let qp0 = build(false, None);
+        // rows active in the last QP are likely active again (a warm start of the order
+        // in which an active-set method adds them)
+        let likely: Vec<bool> = work
+            .iter()
+            .map(|&r| st.y_in[r] > 0.0)
+            .chain(st.bound_active.iter().copied())
+            .collect();
+        let first = self
+            .qp
+            .solve_hinted(&qp0, &likely)
+            .and_then(|sol| verified(&qp0, sol));
+        let first = match first {
+            Err(SolverError::QpFailed(_)) => ClarabelQp::default().solve(&qp0),
+            r => r,
+        };
+        let identity = DMatrix::identity(n, n);
+        let sol = match first {
+            Ok(sol) => sol,
+            Err(SolverError::NotPositiveDefinite) if st.b != identity => {
+                // rounding destroyed positive definiteness: restart the quasi-Newton model
+                st.b = identity;
+                st.prev = None;
+                return None;
+            }
+            Err(SolverError::QpInfeasible) | Err(SolverError::QpFailed(_)) => {
+                elastic = true;
+                let qe = build(true, None);
+                let r = self.qp.solve(&qe).and_then(|sol| verified(&qe, sol));
+                let r = match r {
+                    Err(SolverError::QpFailed(_)) => ClarabelQp::default().solve(&qe),
+                    r => r,
+                };
+                match r {
+                    Ok(sol) => sol,
+                    Err(_) if st.b != identity => {
+                        // an ill-conditioned quasi-Newton model can make even the elastic
+                        // QP fail numerically: restart the model and try again
+                        st.b = identity;
+                        st.prev = None;
+                        return None;
+                    }
+                    Err(e) => return Some(SqpStatus::QpFailure(e.to_string())),
+                }
+            }
+            Err(e) => return Some(SqpStatus::QpFailure(e.to_string())),
+        };
+        let d = sol.x.rows(0, n).into_owned();
+        let xi = if elastic { sol.x[n] } else { 0.0 };
+        // KKT residuals at x with the new multipliers
+        let mut res = g - j_eq.transpose() * &sol.y_eq - j_w.transpose() * sol.y_in.rows(0, mw);
+        for (i, &(v, sg)) in st.bound_rows.iter().enumerate() {
+            res[v] -= sg * sol.y_in[mw + i];
+        }
+        let (_, feas) = violation(&st.cur);
+        let mut compl = 0.0f64;
+        for (i, &r) in work.iter().enumerate() {
+            compl = compl.max((sol.y_in[i] * st.cur.c_in[r]).abs());
+        }
+        for (i, &(v, sg)) in st.bound_rows.iter().enumerate() {
+            let slack = if sg > 0.0 {
+                st.x[v] - st.lb[v]
+            } else {
+                st.ub[v] - st.x[v]
             };
-            if let Err(e) = prob.gradient(x.as_slice(), g.as_mut_slice()).and(jac) {
-                status = SqpStatus::EvaluationError(e.to_string());
+            compl = compl.max((sol.y_in[mw + i] * slack).abs());
+        }
+        let kkt = KktResiduals {
+            stationarity: res.amax(),
+            feasibility: feas,
+            complementarity: compl,
+        };
+        let scale = 1.0 + st.cur.f.abs();
+        let step = d.amax();
+        let better = st.best.as_ref().is_none_or(|bst| {
+            if feas <= s.feas_tol {
+                bst.2 > s.feas_tol || st.cur.f < bst.1
+            } else {
+                bst.2 > s.feas_tol && feas < bst.2
+            }
+        });
+        if better {
+            st.best = Some((st.x.as_slice().to_vec(), st.cur.f, feas, kkt));
+        }
+        st.kkt = kkt;
+        st.y_eq = sol.y_eq.iter().copied().collect();
+        st.y_in.iter_mut().for_each(|v| *v = 0.0);
+        for (i, &r) in work.iter().enumerate() {
+            st.y_in[r] = sol.y_in[i];
+        }
+        for (i, b) in st.bound_active.iter_mut().enumerate() {
+            *b = sol.y_in[mw + i] > 0.0;
+        }
+        st.last_iteration = Some(Iteration {
+            k,
+            f: st.cur.f,
+            kkt,
+            alpha: f64::NAN,
+            step,
+            working: mw,
+            elastic,
+        });
+        let converged = feas <= s.feas_tol
+            && !elastic
+            && ((kkt.stationarity <= s.tol * scale && kkt.complementarity <= s.tol * scale)
+                || step <= 1e-14 * (1.0 + st.x.amax()));
+        if converged {
+            return Some(SqpStatus::Converged);
+        }
+        if elastic && xi > 1.0 - 1e-9 && step <= 1e-12 * (1.0 + st.x.amax()) {
+            return Some(SqpStatus::Infeasible);
+        }
+        // penalty parameter for the l1 merit function
+        let ymax = sol
+            .y_eq
+            .iter()
+            .chain(&sol.y_in.as_slice()[..mw])
+            .fold(0.0f64, |a, v| a.max(v.abs()));
+        if st.mu < 1.1 * ymax {
+            st.mu = 1.5 * ymax;
+        }
+        let mu = st.mu;
+        let (v1, _) = violation(&st.cur);
+        let phi0 = st.cur.f + mu * v1;
+        if st.history.len() >= s.nonmonotone.max(1) {
+            st.history.pop_front();
+        }
+        st.history.push_back((st.cur.f, v1));
+        let phi_ref = st
+            .history
+            .iter()
+            .map(|&(f, v)| f + mu * v)
+            .fold(phi0, f64::max);
+        let dd = g.dot(&d) - mu * v1 * (1.0 - xi);
+        if feas <= s.feas_tol && !elastic && -dd <= 1e-14 * (1.0 + phi0.abs()) {
+            // the QP model predicts no decrease beyond round-off: a KKT point to working
+            // precision
+            return Some(SqpStatus::Converged);
+        }
+        // Lagrangian gradient at x with the new multipliers (for the next BFGS update)
+        let grad_l_new = g - j_eq.transpose() * &sol.y_eq - j_w.transpose() * sol.y_in.rows(0, mw);
+        let mut alpha = 1.0;
+        let mut accepted = None;
+        for _ in 0..s.max_backtracks {
+            let xt = st.clamp(&(&st.x + &d * alpha));
+            st.evaluations += 1;
+            let Ok(pt) = evaluate(prob, &xt, m_eq, m_in) else {
+                alpha *= 0.1;
+                continue;
+            };
+            if alpha == 1.0 {
+                for (r, &in_work) in inw.iter().enumerate() {
+                    if pt.c_in[r] < 0.0 && !in_work {
+                        st.sticky[r] = STICKY_ITERATIONS;
+                    }
+                }
+            }
+            let (vt, _) = violation(&pt);
+            let phit = pt.f + mu * vt;
+            if phit <= phi_ref + s.armijo * alpha * dd.min(0.0) || (dd >= 0.0 && phit < phi0) {
+                accepted = Some(pt);
                 break;
             }
-            jacs += 1;
-            if g.as_slice()
-                .iter()
-                .chain(j_eq.as_slice())
-                .chain(j_w.as_slice())
-                .any(|v| !v.is_finite())
-            {
-                status = SqpStatus::EvaluationError("non-finite gradient or Jacobian".into());
-                break;
-            }
-            // BFGS update with the multipliers of the last QP (Powell damping)
-            let y_w_prev = DVector::from_iterator(mw, work.iter().map(|&r| y_in_full[r]));
-            let grad_l = &g
-                - j_eq.transpose() * DVector::from_column_slice(&y_eq)
-                - j_w.transpose() * &y_w_prev;
-            if let (Some((xp, glp)), HessianApproximation::Bfgs) = (&prev, s.hessian) {
-                let sv = &x - xp;
-                let yv = &grad_l - glp;
-                let bs = &b * &sv;
-                let sbs = sv.dot(&bs);
-                let sy = sv.dot(&yv);
-                if sbs > 1e-300 && sv.norm() > 0.0 {
-                    let theta = if sy >= 0.2 * sbs {
-                        1.0
-                    } else {
-                        0.8 * sbs / (sbs - sy)
-                    };
-                    let r = &yv * theta + &bs * (1.0 - theta);
-                    let sr = sv.dot(&r);
-                    if sr > 1e-300 {
-                        b = &b - (&bs * bs.transpose()) / sbs + (&r * r.transpose()) / sr;
-                        b = (&b + b.transpose()) * 0.5;
-                        // repeated damping shrinks the curvature of flat directions
-                        // geometrically until rounding makes B indefinite: keep
-                        // cond(B) <= 1e8 by clamping its eigenvalues
-                        b = clamp_spectrum(b, 1e-8);
-                    }
-                }
-            }
-            // exact Lagrangian Hessian when asked for and provided, made positive definite
-            // by reflecting negative eigenvalues (|lambda|) and flooring small ones
-            if s.hessian == HessianApproximation::Exact {
-                let mut h = DMatrix::zeros(n, n);
-                match prob.lagrangian_hessian(x.as_slice(), 1.0, &y_eq, &y_in_full, &mut h) {
-                    Ok(true) if h.iter().all(|v| v.is_finite()) => b = positive_definite(h, 1e-8),
-                    Ok(_) => {}
-                    Err(e) => {
-                        status = SqpStatus::EvaluationError(e.to_string());
-                        break;
-                    }
-                }
-            }
-            // QP: working rows, then bound rows
-            let nb = bounds_rows.len();
-            let build = |elastic: bool, rhs: Option<&[f64]>| -> DenseQp {
-                let nv = if elastic { n + 1 } else { n };
-                let mut gq = DMatrix::zeros(nv, nv);
-                gq.view_mut((0, 0), (n, n)).copy_from(&b);
-                let mut c = DVector::zeros(nv);
-                c.rows_mut(0, n).copy_from(&g);
-                let extra = if elastic { 2 } else { 0 };
-                let mut a_in = DMatrix::zeros(mw + nb + extra, nv);
-                let mut b_in = DVector::zeros(mw + nb + extra);
-                let mut a_eq = DMatrix::zeros(m_eq, nv);
-                a_eq.view_mut((0, 0), (m_eq, n)).copy_from(&j_eq);
-                let mut b_eq = -&cur.c_eq;
-                for (i, &r) in work.iter().enumerate() {
-                    a_in.view_mut((i, 0), (1, n)).copy_from(&j_w.row(i));
-                    b_in[i] = match rhs {
-                        Some(v) => v[i],
-                        None => -cur.c_in[r],
-                    };
-                    if elastic && cur.c_in[r] < 0.0 {
-                        // J d + c (1 - xi) >= 0
-                        a_in[(i, n)] = -cur.c_in[r];
-                    }
-                }
-                for (i, &(v, sg)) in bounds_rows.iter().enumerate() {
-                    a_in[(mw + i, v)] = sg;
-                    b_in[mw + i] = if sg > 0.0 { lb[v] - x[v] } else { x[v] - ub[v] };
-                }
-                if elastic {
-                    gq[(n, n)] = s.elastic_penalty;
-                    // J d + c (1 - xi) = 0
-                    for i in 0..m_eq {
-                        a_eq[(i, n)] = -cur.c_eq[i];
-                    }
-                    b_eq = -&cur.c_eq;
-                    a_in[(mw + nb, n)] = 1.0;
-                    b_in[mw + nb] = 0.0;
-                    a_in[(mw + nb + 1, n)] = -1.0;
-                    b_in[mw + nb + 1] = -1.0;
-                    c[n] = 0.0;
-                }
-                DenseQp {
-                    g: gq,
-                    c,
-                    a_eq,
-                    b_eq,
-                    a_in,
-                    b_in,
-                }
-            };
-            let mut elastic = false;
-            let qp0 = build(false, None);
-            // rows active in the last QP are likely active again (a warm start of the order
-            // in which an active-set method adds them)
-            let likely: Vec<bool> = work
-                .iter()
-                .map(|&r| y_in_full[r] > 0.0)
-                .chain(bound_active.iter().copied())
-                .collect();
-            let first = self
-                .qp
-                .solve_hinted(&qp0, &likely)
-                .and_then(|sol| verified(&qp0, sol));
-            let first = match first {
-                Err(SolverError::QpFailed(_)) => ClarabelQp::default().solve(&qp0),
-                r => r,
-            };
-            let sol = match first {
-                Ok(sol) => sol,
-                Err(SolverError::NotPositiveDefinite) if b != DMatrix::identity(n, n) => {
-                    // rounding destroyed positive definiteness: restart the quasi-Newton model
-                    b = DMatrix::identity(n, n);
-                    prev = None;
-                    continue;
-                }
-                Err(SolverError::QpInfeasible) | Err(SolverError::QpFailed(_)) => {
-                    elastic = true;
-                    let qe = build(true, None);
-                    let r = self.qp.solve(&qe).and_then(|sol| verified(&qe, sol));
-                    let r = match r {
-                        Err(SolverError::QpFailed(_)) => ClarabelQp::default().solve(&qe),
-                        r => r,
-                    };
-                    match r {
-                        Ok(sol) => sol,
-                        Err(_) if b != DMatrix::identity(n, n) => {
-                            // an ill-conditioned quasi-Newton model can make even the elastic
-                            // QP fail numerically: restart the model and try again
-                            b = DMatrix::identity(n, n);
-                            prev = None;
-                            continue;
-                        }
-                        Err(e) => {
-                            status = SqpStatus::QpFailure(e.to_string());
+            if alpha == 1.0 && !elastic {
+                // second-order correction against the Maratos effect: re-solve the QP with
+                // the constraint values at x + d, c(x + d) - J d, and try x + d_soc
+                let jd = &j_w * &d;
+                let rhs: Vec<f64> = work
+                    .iter()
+                    .enumerate()
+                    .map(|(i, &r)| -(pt.c_in[r] - jd[i]))
+                    .collect();
+                let active: Vec<bool> = sol.y_in.as_slice().iter().map(|&y| y > 0.0).collect();
+                if let Ok(soc) = self.qp.solve_hinted(&build(false, Some(&rhs)), &active) {
+                    let xs = st.clamp(&(&st.x + soc.x.rows(0, n)));
+                    if let Ok(ps) = evaluate(prob, &xs, m_eq, m_in) {
+                        st.evaluations += 1;
+                        let (vs, _) = violation(&ps);
+                        if ps.f + mu * vs <= phi_ref + s.armijo * dd.min(0.0) {
+                            accepted = Some(ps);
                             break;
                         }
                     }
                 }
-                Err(e) => {
-                    status = SqpStatus::QpFailure(e.to_string());
-                    break;
-                }
-            };
-            let d = sol.x.rows(0, n).into_owned();
-            let xi = if elastic { sol.x[n] } else { 0.0 };
-            y_eq = sol.y_eq.iter().copied().collect();
-            y_in_full.iter_mut().for_each(|v| *v = 0.0);
-            for (i, &r) in work.iter().enumerate() {
-                y_in_full[r] = sol.y_in[i];
             }
-            for (i, b) in bound_active.iter_mut().enumerate() {
-                *b = sol.y_in[mw + i] > 0.0;
-            }
-            // KKT residuals at x with the new multipliers
-            let mut res =
-                &g - j_eq.transpose() * &sol.y_eq - j_w.transpose() * sol.y_in.rows(0, mw);
-            for (i, &(v, sg)) in bounds_rows.iter().enumerate() {
-                res[v] -= sg * sol.y_in[mw + i];
-            }
-            let (_, feas) = violation(&cur);
-            let mut compl = 0.0f64;
-            for (i, &r) in work.iter().enumerate() {
-                compl = compl.max((sol.y_in[i] * cur.c_in[r]).abs());
-            }
-            for (i, &(v, sg)) in bounds_rows.iter().enumerate() {
-                let slack = if sg > 0.0 { x[v] - lb[v] } else { ub[v] - x[v] };
-                compl = compl.max((sol.y_in[mw + i] * slack).abs());
-            }
-            kkt = KktResiduals {
-                stationarity: res.amax(),
-                feasibility: feas,
-                complementarity: compl,
-            };
-            let scale = 1.0 + cur.f.abs();
-            let step = d.amax();
-            let better = best.as_ref().is_none_or(|bst| {
-                if feas <= s.feas_tol {
-                    bst.2 > s.feas_tol || cur.f < bst.1
-                } else {
-                    bst.2 > s.feas_tol && feas < bst.2
-                }
-            });
-            if better {
-                best = Some((x.as_slice().to_vec(), cur.f, feas, kkt));
-            }
-            let converged = feas <= s.feas_tol
-                && !elastic
-                && ((kkt.stationarity <= s.tol * scale && kkt.complementarity <= s.tol * scale)
-                    || step <= 1e-14 * (1.0 + x.amax()));
-            if let Some(obs) = observer.as_deref_mut() {
-                obs.observe(&Iteration {
-                    k,
-                    f: cur.f,
-                    kkt,
-                    alpha: f64::NAN,
-                    step,
-                    working: mw,
-                    elastic,
-                });
-            }
-            if converged {
-                status = SqpStatus::Converged;
-                break;
-            }
-            if elastic && xi > 1.0 - 1e-9 && step <= 1e-12 * (1.0 + x.amax()) {
-                status = SqpStatus::Infeasible;
-                break;
-            }
-            // penalty parameter for the l1 merit function
-            let ymax = sol
-                .y_eq
-                .iter()
-                .chain(&sol.y_in.as_slice()[..mw])
-                .fold(0.0f64, |a, v| a.max(v.abs()));
-            if mu < 1.1 * ymax {
-                mu = 1.5 * ymax;
-            }
-            let (v1, _) = violation(&cur);
-            let phi0 = cur.f + mu * v1;
-            if history.len() >= s.nonmonotone.max(1) {
-                history.pop_front();
-            }
-            history.push_back((cur.f, v1));
-            let phi_ref = history
-                .iter()
-                .map(|&(f, v)| f + mu * v)
-                .fold(phi0, f64::max);
-            let dd = g.dot(&d) - mu * v1 * (1.0 - xi);
-            if feas <= s.feas_tol && !elastic && -dd <= 1e-14 * (1.0 + phi0.abs()) {
-                // the QP model predicts no decrease beyond round-off: a KKT point to working precision
-                status = SqpStatus::Converged;
-                break;
-            }
-            // Lagrangian gradient at x with the new multipliers (for the next BFGS update)
-            let grad_l_new =
-                &g - j_eq.transpose() * &sol.y_eq - j_w.transpose() * sol.y_in.rows(0, mw);
-            let mut alpha = 1.0;
-            let mut accepted = None;
-            for _ in 0..s.max_backtracks {
-                let xt = clamp(&(&x + &d * alpha));
-                let pt = match evaluate(prob, &xt, m_eq, m_in) {
-                    Ok(p) => p,
-                    Err(_) => {
-                        alpha *= 0.1;
-                        evals += 1;
-                        continue;
-                    }
-                };
-                evals += 1;
-                if alpha == 1.0 {
-                    for r in 0..m_in {
-                        if pt.c_in[r] < 0.0 && !inw[r] {
-                            sticky[r] = STICKY_ITERATIONS;
-                        }
-                    }
-                }
-                let (vt, _) = violation(&pt);
-                let phit = pt.f + mu * vt;
-                if phit <= phi_ref + s.armijo * alpha * dd.min(0.0) || (dd >= 0.0 && phit < phi0) {
-                    accepted = Some(pt);
-                    break;
-                }
-                if alpha == 1.0 && !elastic {
-                    // second-order correction against the Maratos effect: re-solve the QP with
-                    // the constraint values at x + d, c(x + d) - J d, and try x + d_soc
-                    let jd = &j_w * &d;
-                    let rhs: Vec<f64> = work
-                        .iter()
-                        .enumerate()
-                        .map(|(i, &r)| -(pt.c_in[r] - jd[i]))
-                        .collect();
-                    let active: Vec<bool> = sol.y_in.as_slice().iter().map(|&y| y > 0.0).collect();
-                    if let Ok(soc) = self.qp.solve_hinted(&build(false, Some(&rhs)), &active) {
-                        let xs = clamp(&(&x + soc.x.rows(0, n)));
-                        if let Ok(ps) = evaluate(prob, &xs, m_eq, m_in) {
-                            evals += 1;
-                            let (vs, _) = violation(&ps);
-                            if ps.f + mu * vs <= phi_ref + s.armijo * dd.min(0.0) {
-                                accepted = Some(ps);
-                                break;
-                            }
-                        }
-                    }
-                }
-                let denom = phit - phi0 - alpha * dd;
-                let anew = if denom > 0.0 {
-                    -0.5 * alpha * alpha * dd / denom
-                } else {
-                    0.5 * alpha
-                };
-                alpha = anew.clamp(0.1 * alpha, 0.5 * alpha);
-            }
-            let Some(pt) = accepted else {
-                if b != DMatrix::identity(n, n) {
-                    b = DMatrix::identity(n, n);
-                    prev = None;
-                    continue;
-                }
-                status = SqpStatus::LineSearchFailure;
-                break;
-            };
-            prev = Some((x.clone(), grad_l_new));
-            x = pt.x.clone();
-            if alpha < STALL_ALPHA {
-                if short_steps == 0 {
-                    f_before_short = cur.f;
-                }
-                short_steps += 1;
+            let denom = phit - phi0 - alpha * dd;
+            let anew = if denom > 0.0 {
+                -0.5 * alpha * alpha * dd / denom
             } else {
-                short_steps = 0;
-            }
-            cur = pt;
-            if s.stall_window > 0
-                && short_steps >= s.stall_window
-                && (f_before_short - cur.f).abs() <= s.stall_change * (1.0 + cur.f.abs())
-                && best.as_ref().is_some_and(|b| b.2 <= s.feas_tol)
-            {
-                status = SqpStatus::Stalled;
-                break;
-            }
+                0.5 * alpha
+            };
+            alpha = anew.clamp(0.1 * alpha, 0.5 * alpha);
         }
-        if !status.is_converged() {
-            if let Some((bx, bf, _, bk)) = best {
-                let y_in = y_in_full.clone();
-                return SqpResult {
-                    status,
-                    x: bx,
-                    f: bf,
-                    kkt: bk,
-                    y_eq,
-                    y_in,
-                    iterations,
-                    evaluations: evals,
-                    jacobians: jacs,
-                    hessian: b.transpose().as_slice().to_vec(),
-                    last: x.as_slice().to_vec(),
-                };
+        let Some(pt) = accepted else {
+            if st.b != identity {
+                st.b = identity;
+                st.prev = None;
+                return None;
             }
+            return Some(SqpStatus::LineSearchFailure);
+        };
+        st.prev = Some((st.x.clone(), grad_l_new));
+        st.x = pt.x.clone();
+        if alpha < STALL_ALPHA {
+            if st.short_steps == 0 {
+                st.f_before_short = st.cur.f;
+            }
+            st.short_steps += 1;
+        } else {
+            st.short_steps = 0;
         }
-        SqpResult {
-            status,
-            x: x.as_slice().to_vec(),
-            f: cur.f,
-            kkt,
-            y_eq,
-            y_in: y_in_full,
-            iterations,
-            evaluations: evals,
-            jacobians: jacs,
-            hessian: b.transpose().as_slice().to_vec(),
-            last: x.as_slice().to_vec(),
+        st.cur = pt;
+        if s.stall_window > 0
+            && st.short_steps >= s.stall_window
+            && (st.f_before_short - st.cur.f).abs() <= s.stall_change * (1.0 + st.cur.f.abs())
+            && st.best.as_ref().is_some_and(|b| b.2 <= s.feas_tol)
+        {
+            return Some(SqpStatus::Stalled);
         }
+        None
     }
 }

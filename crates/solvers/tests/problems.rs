@@ -497,3 +497,91 @@ fn nonmonotone_line_search_reaches_the_same_solutions() {
         );
     }
 }
+
+/// Hock-Schittkowski 71 under argmin's `Executor`, with an observer: the same iterates and
+/// solution as the direct call, and every iteration observed.
+#[test]
+fn hs71_under_argmin_executor_matches_the_direct_call() {
+    use argmin::core::observers::{Observe, ObserverMode};
+    use argmin::core::{Error, Executor, State, KV};
+    use solvers::argmin_sqp::{ArgminSqp, SqpIterState};
+    use std::sync::{Arc, Mutex};
+
+    /// Records the objective each iteration reports.
+    struct Log(Arc<Mutex<Vec<f64>>>);
+    impl Observe<SqpIterState> for Log {
+        fn observe_iter(&mut self, _: &SqpIterState, kv: &KV) -> Result<(), Error> {
+            if let Some(f) = kv.get("f").and_then(|v| v.get_float()) {
+                self.0.lock().unwrap().push(f);
+            }
+            Ok(())
+        }
+    }
+
+    let x0 = [1.0, 5.0, 5.0, 1.0];
+    let mut direct_f = Vec::new();
+    let mut obs = |it: &solvers::Iteration| direct_f.push(it.f);
+    let direct = Sqp::new(SqpSettings::default()).solve(&mut hs71(), &x0, Some(&mut obs));
+    assert!(direct.status.is_converged(), "{:?}", direct.status);
+
+    let log = Arc::new(Mutex::new(Vec::new()));
+    let run = Executor::new(hs71(), ArgminSqp::new(Sqp::new(SqpSettings::default())))
+        .configure(|s: SqpIterState| s.param(x0.to_vec()).max_iters(100))
+        .add_observer(Log(log.clone()), ObserverMode::Always)
+        .run()
+        .unwrap();
+    let best = run.state.get_best_param().unwrap().clone();
+    let iterations = run.state.get_iter();
+    let result = run.solver.result().unwrap();
+    assert!(result.status.is_converged(), "{:?}", result.status);
+    assert_eq!(result.iterations, direct.iterations);
+    assert_eq!(iterations as usize, direct.iterations);
+    assert_eq!(result.x, direct.x, "the same iterates as the direct call");
+    // the known optimum, f* = 17.0140173
+    assert!((result.f - 17.014_017_3).abs() < 1e-6, "{}", result.f);
+    for (b, x) in best.iter().zip(&direct.x) {
+        assert!(
+            (b - x).abs() < 1e-9,
+            "argmin's best {best:?} vs {:?}",
+            direct.x
+        );
+    }
+    assert_eq!(*log.lock().unwrap(), direct_f, "every iteration observed");
+
+    // the executor's iteration limit stops the SQP, reported as such
+    let short = Executor::new(hs71(), ArgminSqp::new(Sqp::new(SqpSettings::default())))
+        .configure(|s: SqpIterState| s.param(x0.to_vec()).max_iters(2))
+        .run()
+        .unwrap();
+    assert_eq!(short.state.get_iter(), 2);
+    assert_eq!(
+        short.solver.result().unwrap().status,
+        SqpStatus::MaxIterations
+    );
+}
+
+/// Settings out of range are refused before any evaluation, naming the field.
+#[test]
+fn invalid_settings_name_the_field() {
+    for (settings, field) in [
+        (SqpSettings::default().tol(0.0), "tol"),
+        (SqpSettings::default().feas_tol(f64::NAN), "feas_tol"),
+        (
+            SqpSettings {
+                armijo: 1.0,
+                ..SqpSettings::default()
+            },
+            "armijo",
+        ),
+    ] {
+        let e = settings.validate().unwrap_err().to_string();
+        assert!(e.contains(field), "{e}");
+        let r = Sqp::new(settings).solve(&mut hs71(), &[1.0, 5.0, 5.0, 1.0], None);
+        assert_eq!(r.evaluations, 0);
+        match r.status {
+            SqpStatus::EvaluationError(msg) => assert!(msg.contains(field), "{msg}"),
+            s => panic!("{s:?}"),
+        }
+    }
+    assert!(SqpSettings::default().validate().is_ok());
+}

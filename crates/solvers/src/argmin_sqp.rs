@@ -1,0 +1,204 @@
+//! The SQP method as an [argmin](https://argmin-rs.org) [`Solver`], to run under argmin's
+//! [`Executor`](argmin::core::Executor) with its observers, checkpointing, time-outs and
+//! iteration limits.
+//!
+//! Each argmin iteration is one [`Sqp::next_iter`], so the iterates are those of
+//! [`Sqp::solve`]. The parameter vector is a `Vec<f64>`; the problem is any [`Nlp`].
+//!
+//! argmin ranks iterates by cost alone, which for a constrained problem would let an
+//! infeasible point with a low objective count as the best. The state's cost is therefore the
+//! objective at feasible iterates (largest violation within [`SqpSettings::feas_tol`]) and
+//! `+inf` at infeasible ones, so `best_param` is the best feasible iterate. The SQP's own
+//! result (status, multipliers, KKT residuals, counts) is [`ArgminSqp::result`].
+//!
+//! Every iteration that solved a QP reports to the observers the keys `f`, `stationarity`,
+//! `feasibility`, `complementarity`, `step` (`|d|_inf`), `working` (working-set size) and
+//! `elastic`.
+//!
+//! ```
+//! use argmin::core::{observers::ObserverMode, Executor, State};
+//! use nalgebra::DMatrix;
+//! use solvers::argmin_sqp::{ArgminSqp, SqpIterState};
+//! use solvers::{Nlp, NlpDims, SolverError, Sqp, SqpSettings};
+//!
+//! /// min (x0 - 1)^2 + (x1 - 2)^2  s.t.  x0 + x1 <= 2
+//! struct P;
+//! impl Nlp for P {
+//!     fn dims(&self) -> NlpDims { NlpDims { n: 2, m_eq: 0, m_in: 1 } }
+//!     fn bounds(&self) -> (Vec<f64>, Vec<f64>) { (vec![f64::NEG_INFINITY; 2], vec![f64::INFINITY; 2]) }
+//!     fn eval(&mut self, x: &[f64], _: &mut [f64], c: &mut [f64]) -> Result<f64, SolverError> {
+//!         c[0] = 2.0 - x[0] - x[1];
+//!         Ok((x[0] - 1.0).powi(2) + (x[1] - 2.0).powi(2))
+//!     }
+//!     fn gradient(&mut self, x: &[f64], g: &mut [f64]) -> Result<(), SolverError> {
+//!         g[0] = 2.0 * (x[0] - 1.0);
+//!         g[1] = 2.0 * (x[1] - 2.0);
+//!         Ok(())
+//!     }
+//!     fn jacobian(&mut self, _: &[f64], rows: &[usize], _: &mut DMatrix<f64>, j: &mut DMatrix<f64>) -> Result<(), SolverError> {
+//!         for (i, _) in rows.iter().enumerate() { j[(i, 0)] = -1.0; j[(i, 1)] = -1.0; }
+//!         Ok(())
+//!     }
+//! }
+//!
+//! let solver = ArgminSqp::new(Sqp::new(SqpSettings::default()));
+//! let run = Executor::new(P, solver)
+//!     .configure(|state: SqpIterState| state.param(vec![0.0, 0.0]).max_iters(50))
+//!     .run()
+//!     .unwrap();
+//! let x = run.state.get_best_param().unwrap();
+//! assert!((x[0] - 0.5).abs() < 1e-8 && (x[1] - 1.5).abs() < 1e-8);
+//! let result = run.solver.result().unwrap();
+//! assert!(result.status.is_converged());
+//! ```
+use crate::goldfarb_idnani::GoldfarbIdnani;
+use crate::nlp::Nlp;
+use crate::qp::QpSolver;
+use crate::sqp::{Sqp, SqpResult, SqpSettings, SqpState, SqpStatus};
+use argmin::core::{
+    ArgminError, Error, IterState, Problem, Solver, State, TerminationReason, TerminationStatus, KV,
+};
+
+/// The argmin state the SQP runs with: `Vec<f64>` parameters and an `f64` cost; no
+/// gradient, Jacobian or Hessian is kept in it (the SQP keeps its own).
+pub type SqpIterState = IterState<Vec<f64>, (), (), (), (), f64>;
+
+/// [`Sqp`] as an argmin [`Solver`] (see the [module documentation](self)).
+#[derive(Debug, Clone)]
+pub struct ArgminSqp<Q: QpSolver = GoldfarbIdnani> {
+    sqp: Sqp<Q>,
+    hessian: Option<Vec<f64>>,
+    state: Option<SqpState>,
+    /// how the SQP ended, once it has
+    end: Option<SqpStatus>,
+    /// the result of a start that could not be evaluated
+    failed: Option<SqpResult>,
+}
+
+impl<Q: QpSolver> ArgminSqp<Q> {
+    /// The solver for argmin's `Executor`. Its iteration limit is the smaller of
+    /// [`SqpSettings::max_iter`] and the executor's `max_iters`.
+    pub fn new(sqp: Sqp<Q>) -> Self {
+        Self {
+            sqp,
+            hessian: None,
+            state: None,
+            end: None,
+            failed: None,
+        }
+    }
+
+    /// Start the quasi-Newton model from `hessian` (row-major `n x n`, as
+    /// [`SqpResult::hessian`]) instead of the identity.
+    pub fn with_hessian(mut self, hessian: Vec<f64>) -> Self {
+        self.hessian = Some(hessian);
+        self
+    }
+
+    /// The SQP's settings.
+    pub fn settings(&self) -> &SqpSettings {
+        &self.sqp.settings
+    }
+
+    /// The SQP's result once the executor has run: the status it ended with (or
+    /// [`SqpStatus::MaxIterations`] when the executor stopped it, e.g. at its `max_iters` or
+    /// time-out), the returned point, multipliers and counts. `None` before a run.
+    pub fn result(self) -> Option<SqpResult> {
+        if let Some(failed) = self.failed {
+            return Some(failed);
+        }
+        let end = self.end.unwrap_or(SqpStatus::MaxIterations);
+        self.state.map(|state| state.into_result(end))
+    }
+}
+
+/// The argmin cost of the SQP iterate: the objective when feasible, `+inf` otherwise.
+fn cost(state: &SqpState, settings: &SqpSettings) -> f64 {
+    if state.violation() <= settings.feas_tol {
+        state.f()
+    } else {
+        f64::INFINITY
+    }
+}
+
+impl<O: Nlp, Q: QpSolver> Solver<O, SqpIterState> for ArgminSqp<Q> {
+    fn name(&self) -> &str {
+        "SQP"
+    }
+
+    fn init(
+        &mut self,
+        problem: &mut Problem<O>,
+        mut state: SqpIterState,
+    ) -> Result<(SqpIterState, Option<KV>), Error> {
+        let x0 = state.take_param().ok_or_else(|| -> Error {
+            ArgminError::NotInitialized {
+                text: "ArgminSqp needs a starting point: configure the state with `param`".into(),
+            }
+            .into()
+        })?;
+        let prob = problem.problem.as_mut().ok_or_else(|| -> Error {
+            ArgminError::NotInitialized {
+                text: "the executor holds no problem".into(),
+            }
+            .into()
+        })?;
+        self.end = None;
+        self.failed = None;
+        match self.sqp.init(prob, &x0, self.hessian.as_deref()) {
+            Ok(sqp_state) => {
+                let c = cost(&sqp_state, &self.sqp.settings);
+                state = state.param(sqp_state.x().to_vec()).cost(c);
+                self.state = Some(sqp_state);
+            }
+            Err(failed) => {
+                self.end = Some(failed.status.clone());
+                self.failed = Some(*failed);
+                state = state.param(x0);
+            }
+        }
+        Ok((state, None))
+    }
+
+    fn next_iter(
+        &mut self,
+        problem: &mut Problem<O>,
+        state: SqpIterState,
+    ) -> Result<(SqpIterState, Option<KV>), Error> {
+        let (Some(prob), Some(sqp_state)) = (problem.problem.as_mut(), self.state.as_mut()) else {
+            return Err(ArgminError::NotInitialized {
+                text: "ArgminSqp::next_iter before init".into(),
+            }
+            .into());
+        };
+        self.end = self.sqp.next_iter(prob, sqp_state);
+        let kv = sqp_state.take_iteration().map(|it| {
+            let mut kv = KV::new();
+            kv.insert("f", it.f.into())
+                .insert("stationarity", it.kkt.stationarity.into())
+                .insert("feasibility", it.kkt.feasibility.into())
+                .insert("complementarity", it.kkt.complementarity.into())
+                .insert("step", it.step.into())
+                .insert("working", (it.working as u64).into())
+                .insert("elastic", it.elastic.into());
+            kv
+        });
+        let c = cost(sqp_state, &self.sqp.settings);
+        Ok((state.param(sqp_state.x().to_vec()).cost(c), kv))
+    }
+
+    fn terminate(&mut self, state: &SqpIterState) -> TerminationStatus {
+        match &self.end {
+            Some(SqpStatus::Converged) => {
+                TerminationStatus::Terminated(TerminationReason::SolverConverged)
+            }
+            Some(status) => {
+                TerminationStatus::Terminated(TerminationReason::SolverExit(format!("{status:?}")))
+            }
+            None if state.get_iter() >= self.sqp.settings.max_iter as u64 => {
+                TerminationStatus::Terminated(TerminationReason::MaxItersReached)
+            }
+            None => TerminationStatus::NotTerminated,
+        }
+    }
+}
