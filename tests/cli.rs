@@ -578,3 +578,131 @@ fn simulate_flies_the_plan_and_names_bad_keys() {
         assert!(!json.exists(), "{to}");
     }
 }
+
+/// Tags of an XML text balanced (a well-formedness check without an XML parser): every
+/// opened element closed in order, no stray `<` or `>`.
+fn balanced_xml(text: &str) -> Result<(), String> {
+    let mut open: Vec<String> = Vec::new();
+    let mut rest = text;
+    while let Some(i) = rest.find('<') {
+        if rest[..i].contains('>') {
+            return Err(format!(
+                "stray '>' before {:?}",
+                &rest[i..(i + 40).min(rest.len())]
+            ));
+        }
+        let j = rest[i..].find('>').ok_or("unclosed tag")? + i;
+        let tag = &rest[i + 1..j];
+        if let Some(name) = tag.strip_prefix('/') {
+            match open.pop() {
+                Some(o) if o == name.trim() => {}
+                o => return Err(format!("</{name}> closes {o:?}")),
+            }
+        } else if !tag.ends_with('/') && !tag.starts_with('?') && !tag.starts_with('!') {
+            let name = tag.split_whitespace().next().ok_or("empty tag")?;
+            open.push(name.to_string());
+        }
+        rest = &rest[j + 1..];
+    }
+    if open.is_empty() {
+        Ok(())
+    } else {
+        Err(format!("unclosed elements {open:?}"))
+    }
+}
+
+#[test]
+fn solve_plot_writes_a_well_formed_svg_with_labelled_axes() {
+    let svg_path = tmp("plot.svg");
+    let st = idvd()
+        .args([
+            "solve",
+            "examples/table2_case1_180.toml",
+            "--quiet",
+            "--plot",
+        ])
+        .arg(&svg_path)
+        .status()
+        .unwrap();
+    assert_eq!(st.code(), Some(0));
+    let svg = std::fs::read_to_string(&svg_path).unwrap();
+    assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
+    balanced_xml(&svg).unwrap();
+    for label in [
+        "t (s)",
+        "tau",
+        "N m",
+        "rad/s",
+        "torque",
+        "body rate",
+        "attitude quaternion",
+        "Tz",
+        "lambda",
+        "idvd solve examples/table2_case1_180.toml",
+    ] {
+        assert!(svg.contains(label), "no {label:?} in the figure");
+    }
+    // an unwritable --plot exits 2 before solving, and no other output is left behind
+    let json = tmp("plot-bad.json");
+    let out = idvd()
+        .args([
+            "solve",
+            "examples/table2_case1_180.toml",
+            "--quiet",
+            "--json",
+        ])
+        .arg(&json)
+        .args(["--plot", "/nonexistent-dir/x.svg"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--plot"));
+    assert!(!json.exists());
+}
+
+#[test]
+fn reproduce_figures_draws_one_figure_per_table() {
+    let dir = tmp("figures");
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = idvd()
+        .args(["reproduce", "--quick", "--figures"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for table in 2..=6 {
+        let svg = std::fs::read_to_string(dir.join(format!("table{table}.svg"))).unwrap();
+        balanced_xml(&svg).unwrap();
+        let title = format!("Table {table}");
+        for label in [
+            title.as_str(),
+            "torque Tx",
+            "body rate wz",
+            "t (s)",
+            "N m",
+            "rad/s",
+            "IDVD order 5",
+            "IDVD order 7",
+            "Gauss pseudospectral",
+        ] {
+            assert!(svg.contains(label), "table {table}: no {label:?}");
+        }
+        // the eigenaxis slew is rest to rest: in every table but the track-to-track one
+        assert_eq!(svg.contains("eigenaxis"), table != 6, "table {table}");
+    }
+    // a directory that does not exist: exit 2 before any work, nothing created
+    let missing = tmp("no-such-dir");
+    let out = idvd()
+        .args(["reproduce", "--quick", "--figures"])
+        .arg(&missing)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--figures"));
+    assert!(!missing.exists());
+}

@@ -9,6 +9,7 @@
 pub mod campaign;
 pub mod docking;
 pub mod output;
+pub mod plot;
 pub mod reader;
 pub mod reproduce;
 pub mod simulate;
@@ -81,6 +82,10 @@ enum Command {
         /// Write a JSON summary.
         #[arg(long)]
         json: Option<PathBuf>,
+        /// Draw the trajectory's time histories (states, controls against their bounds,
+        /// lambda(tau)) as SVG, sampled at --samples (default 1001) equally spaced tau.
+        #[arg(long)]
+        plot: Option<PathBuf>,
         /// Sample the trajectory at M equally spaced tau instead of the evaluation points
         /// (pseudospectral: M equally spaced times instead of the nodes); 2..=1000000.
         #[arg(long, value_parser = clap::value_parser!(u64).range(2..=MAX_SAMPLES as u64))]
@@ -122,6 +127,10 @@ enum Command {
         /// eigenaxis row matches the closed form.
         #[arg(long)]
         check: bool,
+        /// Draw, for each table, the torque and rate histories of the eigenaxis slew, IDVD
+        /// orders 5 and 7 and the pseudospectral optimum as DIR/tableK.svg (DIR must exist).
+        #[arg(long, value_name = "DIR")]
+        figures: Option<PathBuf>,
     },
     /// Plan and verify random maneuvers; report what converged and verified.
     Campaign {
@@ -159,10 +168,12 @@ enum Command {
 }
 
 /// `idvd solve`.
+#[allow(clippy::too_many_arguments)]
 fn solve_cmd(
     spec_path: PathBuf,
     csv: Option<PathBuf>,
     json: Option<PathBuf>,
+    plot: Option<PathBuf>,
     samples: Option<usize>,
     repeat: usize,
     quiet: bool,
@@ -176,6 +187,9 @@ fn solve_cmd(
     }
     if let Some(p) = &json {
         requested.push(("--json", p));
+    }
+    if let Some(p) = &plot {
+        requested.push(("--plot", p));
     }
     let mut outputs = Outputs::stage(&[&spec_path], &requested)?;
     let out = solve::run(
@@ -198,6 +212,18 @@ fn solve_cmd(
     }
     let text = serde_json::to_string_pretty(s).map_err(|e| CliError::Failed(e.to_string()))?;
     outputs.write_text("--json", &text)?;
+    if plot.is_some() {
+        let t = out.trajectory(Some(samples.unwrap_or(plot::SAMPLES)))?;
+        let title = format!(
+            "idvd solve {}: {} t_f = {:.4} s, {}",
+            spec_path.display(),
+            s.method,
+            s.tf,
+            s.status
+        );
+        let svg = plot::time_histories(&t, &plot::control_bounds(&spec), &title)?;
+        outputs.write_text("--plot", &svg)?;
+    }
     outputs.commit()?;
     if !quiet {
         let (what, nodes, dense) = match (s.max_abs_torque_nodes, s.max_abs_force_nodes) {
@@ -281,6 +307,7 @@ where
             spec,
             csv,
             json,
+            plot,
             samples,
             repeat,
             quiet,
@@ -288,6 +315,7 @@ where
             spec,
             csv,
             json,
+            plot,
             samples.map(|s| s as usize),
             repeat as usize,
             quiet,
@@ -303,11 +331,13 @@ where
             markdown,
             quick,
             check,
+            figures,
         } => reproduce::command(&reproduce::ReproduceOptions {
             json: json.as_deref(),
             markdown: markdown.as_deref(),
             quick,
             check,
+            figures: figures.as_deref(),
         }),
         Command::Campaign {
             model,

@@ -97,6 +97,16 @@ impl Outputs {
             .map(|w| w as &mut dyn Write)
     }
 
+    /// The writer of the output staged for `path` (for an option that names several files).
+    pub fn writer_at(&mut self, path: &Path) -> Option<&mut dyn Write> {
+        let id = identity(path)?;
+        self.staged
+            .iter_mut()
+            .find(|s| s.target == id)
+            .and_then(|s| s.writer.as_mut())
+            .map(|w| w as &mut dyn Write)
+    }
+
     /// Write `text` to the output named by `flag`, if requested.
     pub fn write_text(&mut self, flag: &str, text: &str) -> Result<(), CliError> {
         if let Some(w) = self.writer(flag) {

@@ -388,6 +388,97 @@ pub struct ReproduceOptions<'a> {
     pub quick: bool,
     /// Fail unless every row is within its tolerance of the paper.
     pub check: bool,
+    /// Draw one comparison figure per table into this (existing) directory.
+    pub figures: Option<&'a Path>,
+}
+
+/// Samples of each trajectory in a figure.
+const FIGURE_SAMPLES: usize = 1001;
+
+/// The file of table `table`'s figure in `dir`.
+fn figure_path(dir: &Path, table: usize) -> std::path::PathBuf {
+    dir.join(format!("table{table}.svg"))
+}
+
+/// One table's comparison figure: the eigenaxis slew (rest to rest only), IDVD orders 5 and 7
+/// (50 points, the bound met on the continuous torque) and the Gauss pseudospectral optimum
+/// (50 nodes, started from the better IDVD slew), each sampled at 1001 points.
+pub fn figure(case: &PaperCase) -> Result<String, CliError> {
+    use super::plot::{asymmetric, comparison, Curve};
+    let m = case.maneuver();
+    let taus = flatness_core::trajectory::linspace(FIGURE_SAMPLES);
+    let fail = |what: &str, e: &dyn std::fmt::Display| {
+        CliError::Failed(format!("table {} figure, {what}: {e}", case.table))
+    };
+    let mut curves = Vec::new();
+    if case.eigenaxis.is_some() {
+        let e = EigenaxisSlew::rest_to_rest(&m.body, &m.bounds, m.q0, m.qf)
+            .map_err(|e| fail("eigenaxis", &e))?;
+        curves.push(Curve {
+            label: format!("eigenaxis, t_f = {:.4} s", e.tf),
+            trajectory: e.trajectory_at(&taus),
+        });
+    }
+    let mut best: Option<SlewSolution> = None;
+    for order in [5usize, 7] {
+        let s = SlewSettings {
+            order,
+            points: 50,
+            ..SlewSettings::default()
+        };
+        let sol = solve(&m, &s).map_err(|e| fail("IDVD", &e))?;
+        let verified = sol.status.is_converged() && sol.verify().is_ok_and(|c| c.passed);
+        if !verified {
+            return Err(fail(
+                &format!("IDVD order {order}"),
+                &format!("{:?}", sol.status),
+            ));
+        }
+        curves.push(Curve {
+            label: format!("IDVD order {order}, t_f = {:.4} s", sol.tf),
+            trajectory: sol.trajectory_at(&taus).map_err(|e| fail("IDVD", &e))?,
+        });
+        if best.as_ref().is_none_or(|b| sol.tf < b.tf) {
+            best = Some(sol);
+        }
+    }
+    let best = best.ok_or_else(|| fail("IDVD", &"no solution"))?;
+    let guess = Guess::idvd(&best, 400).map_err(|e| fail("pseudospectral guess", &e))?;
+    let settings = ReferenceSettings {
+        nodes: 50,
+        coarse_nodes: Some(COARSE_NODES),
+        sqp: solvers::SparseSqpSettings::default().max_iter(150),
+        ..ReferenceSettings::default()
+    };
+    let r =
+        time_optimal::solve(&m, &guess, &settings, None).map_err(|e| fail("pseudospectral", &e))?;
+    let verified =
+        r.status.is_success() && time_optimal::verify(&m, &r, 2000).is_ok_and(|v| v.passed);
+    let status = if verified {
+        String::new()
+    } else {
+        format!(" ({:?}, not verified)", r.status)
+    };
+    curves.push(Curve {
+        label: format!(
+            "Gauss pseudospectral (Lagrange controls), t_f = {:.4} s{status}",
+            r.tf
+        ),
+        trajectory: super::solve::reference_at(&r, &taus),
+    });
+    let title = format!(
+        "Table {}: {} deg about z, case {}{} (idvd reproduce --figures)",
+        case.table,
+        case.angle_deg,
+        case.case,
+        if case.rates {
+            ", with boundary rates"
+        } else {
+            ", rest to rest"
+        }
+    );
+    let bounds = asymmetric(&["Tx", "Ty", "Tz"], &m.bounds.min, &m.bounds.max);
+    comparison(&curves, &bounds, &title)
 }
 
 /// The `reproduce` subcommand: 0 on success, 1 when a row failed or a check did not hold.
@@ -398,6 +489,22 @@ pub fn command(o: &ReproduceOptions) -> Result<u8, CliError> {
     }
     if let Some(p) = o.markdown {
         requested.push(("--markdown", p));
+    }
+    let figure_paths: Vec<(usize, std::path::PathBuf)> = match o.figures {
+        Some(dir) if !dir.is_dir() => {
+            return Err(CliError::Usage(format!(
+                "--figures {}: not an existing directory",
+                dir.display()
+            )))
+        }
+        Some(dir) => PAPER
+            .iter()
+            .map(|c| (c.table, figure_path(dir, c.table)))
+            .collect(),
+        None => Vec::new(),
+    };
+    for (_, p) in &figure_paths {
+        requested.push(("--figures", p));
     }
     // every output is checked (and staged) before the long run
     let mut outputs = Outputs::stage(&[], &requested)?;
@@ -442,6 +549,14 @@ pub fn command(o: &ReproduceOptions) -> Result<u8, CliError> {
         .map_err(|e| CliError::Failed(format!("--json: {e}")))?;
     outputs.write_text("--json", &json)?;
     outputs.write_text("--markdown", &md_text)?;
+    for (case, (_, path)) in PAPER.iter().zip(&figure_paths) {
+        let svg = figure(case)?;
+        if let Some(w) = outputs.writer_at(path) {
+            w.write_all(svg.as_bytes())
+                .map_err(|e| CliError::Io(format!("--figures {}: {e}", path.display())))?;
+        }
+        println!("figure of table {} drawn: {}", case.table, path.display());
+    }
     outputs.commit()?;
     let failed = rows
         .iter()

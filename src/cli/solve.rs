@@ -863,7 +863,7 @@ fn node_table(r: &ReferenceSolution) -> Trajectory {
 
 /// Rows at `t = tau t_f`: the state polynomial (the final state at `tau = 1`) and both
 /// control interpolants.
-fn reference_at(r: &ReferenceSolution, taus: &[f64]) -> Trajectory {
+pub(super) fn reference_at(r: &ReferenceSolution, taus: &[f64]) -> Trajectory {
     let tr = &r.trajectory;
     let mut out = reference_table();
     for &tau in taus {
