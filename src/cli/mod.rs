@@ -6,14 +6,25 @@
 //! error names its key, e.g. `boundary.q0: quaternion q0 has norm 2, expected 1`), a bad
 //! option or an output that cannot be written. Outputs are checked before any work and
 //! written atomically: a failed run leaves no partial set of files.
+// The command's parts: public for the integration tests, fuzzing and benches, which drive
+// them in-process; not a library API (the entry point is `run`).
+#[doc(hidden)]
 pub mod campaign;
+#[doc(hidden)]
 pub mod docking;
+#[doc(hidden)]
 pub mod output;
+#[doc(hidden)]
 pub mod plot;
+#[doc(hidden)]
 pub mod reader;
+#[doc(hidden)]
 pub mod reproduce;
+#[doc(hidden)]
 pub mod simulate;
+#[doc(hidden)]
 pub mod solve;
+#[doc(hidden)]
 pub mod spec;
 
 use clap::{Parser, Subcommand};

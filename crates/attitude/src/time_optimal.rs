@@ -1,6 +1,6 @@
 //! The true minimum-time slew, as a reference for IDVD: the rigid body (Eqs. 1-3) as an
 //! [`OptimalControlProblem`] with the torque box (Eq. 5), solved by the Gauss
-//! pseudospectral method of [`solvers::pseudospectral`] (the paper's GPOPS rows; the
+//! pseudospectral method of [`solvers::Pseudospectral`] (the paper's GPOPS rows; the
 //! Bilimoria-Wie optimum for Case 1).
 //!
 //! The state is `x = [q1, q2, q3, q4, wx, wy, wz]`, the control the body torque. The final
@@ -12,7 +12,7 @@ use crate::{AttitudeError, EigenaxisSlew, Quat};
 use flatness_core::integrate::{integrate, Tolerances};
 use flatness_core::{Scalar, Trajectory};
 use serde::{Deserialize, Serialize};
-use solvers::pseudospectral::Trajectory as NodeTrajectory;
+use solvers::NodeTrajectory;
 use solvers::{
     Collocation, KktResiduals, Observer, OptimalControlProblem, Pseudospectral, SparseSqpSettings,
     SqpStatus,

@@ -228,7 +228,7 @@ impl CondensedQp {
     }
 
     /// Solve the condensed QP for gradient `q` and right-hand side `b` and expand the
-    /// solution and multipliers to the full QP, in the conventions of [`solve_csc`].
+    /// solution and multipliers to the full QP, in the conventions of the sparse Clarabel solve.
     pub fn solve(
         &self,
         q: &[f64],

@@ -39,20 +39,20 @@
 
 #![warn(missing_docs)]
 pub mod argmin_sqp;
-pub mod clarabel_qp;
+mod clarabel_qp;
 pub mod collocation;
-pub mod condensed;
-pub mod error;
-pub mod goldfarb_idnani;
+mod condensed;
+mod error;
+mod goldfarb_idnani;
 pub mod idvd;
-pub mod nlp;
-pub mod ocp;
-pub mod pseudospectral;
-pub mod qp;
-pub mod scaled;
-pub mod sparse;
-pub mod sparse_sqp;
-pub mod sqp;
+mod nlp;
+mod ocp;
+mod pseudospectral;
+mod qp;
+mod scaled;
+mod sparse;
+mod sparse_sqp;
+mod sqp;
 
 pub use clarabel_qp::ClarabelQp;
 pub use condensed::{CondensedQp, Condensing};
@@ -60,7 +60,10 @@ pub use error::SolverError;
 pub use goldfarb_idnani::GoldfarbIdnani;
 pub use nlp::{Nlp, NlpDims};
 pub use ocp::OptimalControlProblem;
-pub use pseudospectral::{Collocation, Pseudospectral, PseudospectralNlp, PseudospectralSolution};
+pub use pseudospectral::{
+    Collocation, MultiplierGuess, NodeTrajectory, Pseudospectral, PseudospectralNlp,
+    PseudospectralSolution, MAX_NODE_DIM,
+};
 pub use qp::{DenseQp, QpSolution, QpSolver};
 pub use scaled::Scaled;
 pub use sparse_sqp::{SparseNlp, SparseSqp, SparseSqpSettings};

@@ -585,7 +585,7 @@ impl<'a, P: OptimalControlProblem> PseudospectralNlp<'a, P> {
     }
 
     /// The solution as node values and interpolants.
-    pub fn solution(&self, x: &[f64]) -> Trajectory {
+    pub fn solution(&self, x: &[f64]) -> NodeTrajectory {
         let tf = x[self.tf_col()];
         let time = |tau: f64| 0.5 * (tau + 1.0) * tf;
         let support_states: Vec<Vec<f64>> = (0..self.supports.len())
@@ -594,7 +594,7 @@ impl<'a, P: OptimalControlProblem> PseudospectralNlp<'a, P> {
         // (Gauss: the quadrature value, not on the state polynomial)
         let final_state = self.final_state_of(x);
         let (ulb, uub) = self.problem.control_bounds();
-        Trajectory {
+        NodeTrajectory {
             collocation: self.collocation,
             tf,
             node_tau: self.tau.clone(),
@@ -811,7 +811,7 @@ impl<P: OptimalControlProblem> SparseNlp for PseudospectralNlp<'_, P> {
 
 /// A transcribed solution: node values and the interpolants of the method.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Trajectory {
+pub struct NodeTrajectory {
     /// Collocation method.
     pub collocation: Collocation,
     /// Final time.
@@ -854,7 +854,7 @@ fn lagrange(points: &[f64], values: &[Vec<f64>], t: f64) -> Vec<f64> {
     num.iter().map(|v| v / den).collect()
 }
 
-impl Trajectory {
+impl NodeTrajectory {
     fn tau_of(&self, t: f64) -> f64 {
         2.0 * t / self.tf - 1.0
     }
@@ -903,7 +903,7 @@ pub struct PseudospectralSolution {
     /// Final time.
     pub tf: f64,
     /// The solution (or the best iterate when not converged).
-    pub trajectory: Trajectory,
+    pub trajectory: NodeTrajectory,
     /// SQP iterations.
     pub iterations: usize,
     /// KKT residuals at the returned point.

@@ -43,11 +43,6 @@ impl CscPattern {
         }
     }
 
-    /// Number of stored nonzeros.
-    pub fn nnz(&self) -> usize {
-        self.rowval.len()
-    }
-
     /// The matrix with the triplet values `values` (in the order of the input entries).
     pub fn matrix(&self, values: &[f64]) -> CscMatrix<f64> {
         let mut nz = vec![0.0; self.rowval.len()];
@@ -86,7 +81,7 @@ mod tests {
     fn duplicates_are_summed_and_products_match_dense() {
         let entries = [(0, 0), (1, 2), (0, 0), (2, 1), (1, 0)];
         let p = CscPattern::new(3, 3, &entries);
-        assert_eq!(p.nnz(), 4);
+        assert_eq!(p.rowval.len(), 4);
         let a = p.matrix(&[1.0, 2.0, 3.0, 4.0, 5.0]);
         // dense: [[4,0,0],[5,0,2],[0,4,0]]
         let mut y = vec![0.0; 3];

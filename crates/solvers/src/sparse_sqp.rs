@@ -61,7 +61,7 @@ pub trait SparseNlp {
     ) -> Result<(), SolverError>;
     /// Variables fixed by as many equality rows (the states of a transcription and its
     /// collocation rows): the SQP then condenses each QP onto the other variables
-    /// ([`crate::condensed`]). `None` (the default): no condensing.
+    /// ([`CondensedQp`](crate::CondensedQp)). `None` (the default): no condensing.
     fn condensing(&self) -> Option<Condensing> {
         None
     }

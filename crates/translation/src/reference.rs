@@ -1,12 +1,12 @@
 //! The true minimum-time transfer as an optimal control problem, solved by the Gauss
-//! pseudospectral method (`solvers::pseudospectral`): the reference the IDVD transfer is
+//! pseudospectral method (`solvers::Pseudospectral`): the reference the IDVD transfer is
 //! measured against. States `[r, v]`, controls the force `F` (N) within its per-axis
 //! bounds; the force-norm bound and the keep-out sphere are path constraints at the nodes.
 use crate::plan::TransferSolution;
 use crate::transfer::{Transfer, TransferError};
 use flatness_core::Scalar;
 use nalgebra::Vector3;
-use solvers::pseudospectral::Trajectory as NodeTrajectory;
+use solvers::NodeTrajectory;
 use solvers::{Collocation, OptimalControlProblem, Pseudospectral, SparseSqpSettings, SqpStatus};
 use std::time::Instant;
 

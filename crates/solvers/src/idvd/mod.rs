@@ -86,9 +86,15 @@ mod planner;
 mod starts;
 mod team;
 
-pub use layout::Layout;
-pub use nlp::{Derivatives, Duals, HandWritten, IdvdNlp, MovingRow, LAMBDA_MARGIN, MAX_FREE};
+pub use nlp::Derivatives;
 pub use planner::{plan, plan_with_jacobian};
+// The planner's NLP and its parts: public for models that write their own Jacobian (the
+// attitude crate's tangent Jacobian) and for the benches; not a stable API.
+#[doc(hidden)]
+pub use layout::Layout;
+#[doc(hidden)]
+pub use nlp::{Duals, HandWritten, IdvdNlp, MovingRow, LAMBDA_MARGIN, MAX_FREE};
+#[doc(hidden)]
 pub use starts::starts;
 
 use crate::{SqpSettings, SqpStatus};

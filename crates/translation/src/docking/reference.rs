@@ -1,5 +1,5 @@
 //! The docking as an optimal control problem, solved by the Gauss pseudospectral method
-//! (`solvers::pseudospectral`): the true minimum-time docking the IDVD plan is measured
+//! (`solvers::Pseudospectral`): the true minimum-time docking the IDVD plan is measured
 //! against.
 //!
 //! The end conditions depend on `t_f` through the target's attitude; the transcription's
@@ -17,7 +17,7 @@ use flatness_core::integrate::{integrate, Tolerances};
 use flatness_core::{Scalar, Trajectory};
 use nalgebra::Vector3;
 use serde::Serialize;
-use solvers::pseudospectral::Trajectory as NodeTrajectory;
+use solvers::NodeTrajectory;
 use solvers::{Collocation, OptimalControlProblem, Pseudospectral, SparseSqpSettings, SqpStatus};
 use std::time::Instant;
 
