@@ -606,27 +606,14 @@ pub fn table(r: &Report) -> String {
 // The generator and the settings comparison of the start study (`examples/start_study.rs`):
 // about a random axis from the identity, 30-180 deg.
 
-/// A small linear congruential generator: uniform numbers in `[0, 1)`.
-struct Lcg(u64);
-
-impl Lcg {
-    fn next(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
-
 /// A random slew of seed `seed`: a uniform axis, an angle of 30-180 deg from the identity,
 /// principal moments of inertia in `[0.5, 3]`, unit torque bounds. With probability
 /// `track_fraction` it is track-to-track, with body rates in `[-0.05, 0.05]` rad/s per axis
 /// at both ends, otherwise rest-to-rest (the rest-to-rest maneuvers of a seed do not depend
 /// on `track_fraction` being 0 or not).
 pub fn random_maneuver(seed: u64, track_fraction: f64) -> Result<Maneuver, AttitudeError> {
-    let mut rng = Lcg(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1);
-    let mut r = || rng.next();
+    let mut rng = SplitMix64::new(seed);
+    let mut r = || rng.uniform();
     let axis = {
         let (z, phi) = (2.0 * r() - 1.0, 2.0 * std::f64::consts::PI * r());
         let rho = (1.0 - z * z).sqrt();
