@@ -23,3 +23,36 @@ pub enum SolverError {
     #[error("invalid input: {0}")]
     Invalid(String),
 }
+
+/// `Ok` when the setting `owner::name` is positive and finite; otherwise the error naming it.
+pub(crate) fn positive(owner: &str, name: &str, v: f64) -> Result<(), SolverError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(SolverError::Invalid(format!(
+            "{owner}::{name} must be positive and finite, got {v}"
+        )))
+    }
+}
+
+/// `Ok` when the setting `owner::name` is finite and not negative.
+pub(crate) fn non_negative(owner: &str, name: &str, v: f64) -> Result<(), SolverError> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(SolverError::Invalid(format!(
+            "{owner}::{name} must be finite and >= 0, got {v}"
+        )))
+    }
+}
+
+/// `Ok` when the setting `owner::name` is in the open interval `(0, 1)`.
+pub(crate) fn in_unit_interval(owner: &str, name: &str, v: f64) -> Result<(), SolverError> {
+    if v > 0.0 && v < 1.0 {
+        Ok(())
+    } else {
+        Err(SolverError::Invalid(format!(
+            "{owner}::{name} must be in (0, 1), got {v}"
+        )))
+    }
+}

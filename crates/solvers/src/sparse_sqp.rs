@@ -22,6 +22,7 @@
 //! interior-point QP is solved.
 use crate::clarabel_qp::{solve_csc, solve_csc_active, CscSolution};
 use crate::condensed::{CondensedQp, Condensing};
+use crate::error::{in_unit_interval, non_negative, positive};
 use crate::nlp::NlpDims;
 use crate::sparse::{add_transpose_times, CscPattern};
 use crate::sqp::{Iteration, KktResiduals, Observer, SqpResult, SqpStatus};
@@ -132,6 +133,27 @@ impl Default for SparseSqpSettings {
 }
 
 impl SparseSqpSettings {
+    /// Check every field: tolerances and weights positive and finite, the Armijo constant in
+    /// `(0, 1)`, `prox_min <= prox`. The error names the field.
+    pub fn validate(&self) -> Result<(), SolverError> {
+        const OWNER: &str = "SparseSqpSettings";
+        positive(OWNER, "tol", self.tol)?;
+        positive(OWNER, "feas_tol", self.feas_tol)?;
+        positive(OWNER, "prox", self.prox)?;
+        positive(OWNER, "prox_min", self.prox_min)?;
+        positive(OWNER, "acceptable_tol", self.acceptable_tol)?;
+        positive(OWNER, "acceptable_feas_tol", self.acceptable_feas_tol)?;
+        in_unit_interval(OWNER, "armijo", self.armijo)?;
+        non_negative(OWNER, "acceptable_change", self.acceptable_change)?;
+        if self.prox_min > self.prox {
+            return Err(SolverError::Invalid(format!(
+                "{OWNER}::prox_min ({}) must not exceed prox ({})",
+                self.prox_min, self.prox
+            )));
+        }
+        Ok(())
+    }
+
     /// Set the iteration limit.
     pub fn max_iter(mut self, v: usize) -> Self {
         self.max_iter = v;
@@ -363,6 +385,9 @@ impl SparseSqp {
         mut observer: Option<&mut dyn Observer>,
     ) -> SqpResult {
         let s = &self.settings;
+        if let Err(e) = s.validate() {
+            return failed(x0, SqpStatus::EvaluationError(e.to_string()));
+        }
         let structure = match Structure::new(p, s.condense) {
             Ok(v) => v,
             Err(e) => return failed(x0, SqpStatus::EvaluationError(e.to_string())),

@@ -8,6 +8,7 @@
 //! `phi = f + mu (sum |c_eq| + sum max(0, -c_in))` over **all** inequality rows, so a
 //! screened working set never hides a violation.
 use crate::clarabel_qp::ClarabelQp;
+use crate::error::{in_unit_interval, non_negative, positive};
 use crate::goldfarb_idnani::GoldfarbIdnani;
 use crate::nlp::Nlp;
 use crate::qp::{DenseQp, QpSolver};
@@ -193,31 +194,12 @@ impl SqpSettings {
     /// Check every field: tolerances positive and finite, the Armijo constant in `(0, 1)`,
     /// the elastic penalty positive, the stall change not negative. The error names the field.
     pub fn validate(&self) -> Result<(), SolverError> {
-        let positive = |name: &str, v: f64| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(SolverError::Invalid(format!(
-                    "SqpSettings::{name} must be positive and finite, got {v}"
-                )))
-            }
-        };
-        positive("tol", self.tol)?;
-        positive("feas_tol", self.feas_tol)?;
-        positive("elastic_penalty", self.elastic_penalty)?;
-        if !(self.armijo > 0.0 && self.armijo < 1.0) {
-            return Err(SolverError::Invalid(format!(
-                "SqpSettings::armijo must be in (0, 1), got {}",
-                self.armijo
-            )));
-        }
-        if !(self.stall_change.is_finite() && self.stall_change >= 0.0) {
-            return Err(SolverError::Invalid(format!(
-                "SqpSettings::stall_change must be finite and >= 0, got {}",
-                self.stall_change
-            )));
-        }
-        Ok(())
+        const OWNER: &str = "SqpSettings";
+        positive(OWNER, "tol", self.tol)?;
+        positive(OWNER, "feas_tol", self.feas_tol)?;
+        positive(OWNER, "elastic_penalty", self.elastic_penalty)?;
+        in_unit_interval(OWNER, "armijo", self.armijo)?;
+        non_negative(OWNER, "stall_change", self.stall_change)
     }
 
     /// Set the iteration limit.

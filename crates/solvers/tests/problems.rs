@@ -584,4 +584,14 @@ fn invalid_settings_name_the_field() {
         }
     }
     assert!(SqpSettings::default().validate().is_ok());
+    let sparse = solvers::SparseSqpSettings::default();
+    assert!(sparse.validate().is_ok());
+    let e = sparse.clone().prox(0.0).validate().unwrap_err().to_string();
+    assert!(e.contains("SparseSqpSettings::prox"), "{e}");
+    let e = sparse
+        .tol(f64::INFINITY)
+        .validate()
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("SparseSqpSettings::tol"), "{e}");
 }

@@ -3,7 +3,7 @@
 //! continuous mode that turns violated or near-active maxima into moving rows.
 use super::extremum::brent_min;
 use super::layout::Layout;
-use super::nlp::{MovingRow, Profile};
+use super::nlp::{DecisionCurves, MovingRow};
 use super::{PlanError, PlanSettings};
 use flatness_core::problem::FlatProblem;
 use flatness_core::trajectory::linspace;
@@ -63,7 +63,7 @@ pub(crate) struct DenseCheck {
 
 /// The slacks of every series at every grid point, series-major (`[s][j]`).
 fn grid_slacks<M: FlatProblem>(
-    profile: &Profile<M>,
+    profile: &DecisionCurves<M>,
     grid: &DenseGrid<M::Point>,
     ns: usize,
 ) -> Result<Vec<Vec<f64>>, PlanError> {
@@ -84,7 +84,7 @@ fn grid_slacks<M: FlatProblem>(
 /// the violation (the largest over all series at each point).
 pub(crate) fn dense_check<M: FlatProblem>(
     model: &M,
-    profile: &Profile<M>,
+    profile: &DecisionCurves<M>,
     grid: &DenseGrid<M::Point>,
 ) -> Result<DenseCheck, PlanError> {
     let ns = model.n_series();
@@ -174,7 +174,7 @@ pub(crate) fn exchange<M: FlatProblem>(
     rows: &mut Vec<MovingRow>,
     allow_rows: bool,
 ) -> Result<bool, PlanError> {
-    let profile = Profile::new(model, layout, &layout.full(x)).map_err(PlanError::Model)?;
+    let profile = DecisionCurves::new(model, layout, &layout.full(x)).map_err(PlanError::Model)?;
     let ns = model.n_series();
     let slacks = grid_slacks(&profile, grid, ns)?;
     let mut maxima = Vec::new();

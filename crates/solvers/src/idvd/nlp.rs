@@ -172,13 +172,13 @@ pub struct MovingRow {
 const MOVING_TOL: f64 = 1e-9;
 
 /// One decision vector's curves in `f64`, with the speed law.
-pub(crate) struct Profile<'m, M: FlatProblem> {
+pub(crate) struct DecisionCurves<'m, M: FlatProblem> {
     model: &'m M,
     curves: M::Curves<f64>,
     q: Quadratic<f64>,
 }
 
-impl<'m, M: FlatProblem> Profile<'m, M> {
+impl<'m, M: FlatProblem> DecisionCurves<'m, M> {
     /// The curves of a full decision vector.
     pub fn new(model: &'m M, layout: &Layout, full: &[f64]) -> Result<Self, CoreError> {
         let q = layout.law().quadratic(layout.law_params(full));
@@ -369,8 +369,8 @@ impl<'a, D: Derivatives> IdvdNlp<'a, D> {
                 return Ok(taus.clone());
             }
         }
-        let profile =
-            Profile::new(self.model(), self.layout, &self.layout.full(x)).map_err(Self::invalid)?;
+        let profile = DecisionCurves::new(self.model(), self.layout, &self.layout.full(x))
+            .map_err(Self::invalid)?;
         Ok(self.moving.iter().map(|b| profile.min_slack(b).0).collect())
     }
 
@@ -416,7 +416,7 @@ impl<'a, D: Derivatives> IdvdNlp<'a, D> {
         mut point_rows: impl FnMut(f64, Option<usize>, &[bool], &mut [[f64; N]]),
     ) {
         let nb = self.layout.boundary_len();
-        let nbf = self.free_boundary.len();
+        let n_free = self.free_boundary.len();
         let free = self.layout.free();
         let mut pl: Vec<DualSVec64<N>> = full[nb..].iter().map(|&v| DualSVec64::from(v)).collect();
         for (e, &k) in self.free_law.iter().enumerate() {
@@ -456,7 +456,7 @@ impl<'a, D: Derivatives> IdvdNlp<'a, D> {
                 }
                 for (li, &k) in self.free_law.iter().enumerate() {
                     let m = self.coeff_map[li];
-                    j_in[(row, k)] = e[nbf] * m[0] + e[nbf + 1] * m[1] + e[nbf + 2] * m[2];
+                    j_in[(row, k)] = e[n_free] * m[0] + e[n_free + 1] * m[1] + e[n_free + 2] * m[2];
                 }
             } else {
                 let e = eps(&law[r - np]);
@@ -508,10 +508,10 @@ impl<'a, D: Derivatives> IdvdNlp<'a, D> {
         rows: &[usize],
         j_in: &mut DMatrix<f64>,
     ) -> Result<(), SolverError> {
-        let ne = self.free_boundary.len() + 3;
+        let n_dual = self.free_boundary.len() + 3;
         let taus = self.moving_taus(x)?;
         dispatch!(
-            ne.max(self.free_law.len()),
+            n_dual.max(self.free_law.len()),
             self.jacobian_duals_n::<N>(x, rows, j_in, &taus)
         )
     }
@@ -587,7 +587,7 @@ impl<'a, D: Derivatives> IdvdNlp<'a, D> {
     fn gradient_n<const N: usize>(&self, x: &[f64], g: &mut [f64]) -> Result<(), SolverError> {
         let full = self.layout.full(x);
         let nb = self.layout.boundary_len();
-        let nbf = self.free_boundary.len();
+        let n_free = self.free_boundary.len();
         let (b, qd) = seeded::<N>(
             self.layout.boundary(&full),
             &self.free_boundary_index,
@@ -607,7 +607,7 @@ impl<'a, D: Derivatives> IdvdNlp<'a, D> {
         }
         for (li, &k) in self.free_law.iter().enumerate() {
             let m = self.coeff_map[li];
-            g[k] = e[nbf] * m[0] + e[nbf + 1] * m[1] + e[nbf + 2] * m[2];
+            g[k] = e[n_free] * m[0] + e[n_free + 1] * m[1] + e[n_free + 2] * m[2];
         }
         Ok(())
     }
@@ -625,8 +625,8 @@ impl<'a, D: Derivatives> IdvdNlp<'a, D> {
     ) -> Result<bool, SolverError> {
         let nb = self.layout.boundary_len();
         let full = self.layout.full(x);
-        let nbf = self.free_boundary.len();
-        let ne = nbf + 3;
+        let n_free = self.free_boundary.len();
+        let n_dual = n_free + 3;
         let sd = |v: f64, i: usize| {
             Dual2SVec64::<N>::new(
                 v,
@@ -641,9 +641,9 @@ impl<'a, D: Derivatives> IdvdNlp<'a, D> {
         }
         let q = self.layout.law().quadratic(&full[nb..]);
         let qd = Quadratic {
-            c0: sd(q.c0, nbf),
-            c1: sd(q.c1, nbf + 1),
-            c2: sd(q.c2, nbf + 2),
+            c0: sd(q.c0, n_free),
+            c1: sd(q.c1, n_free + 1),
+            c2: sd(q.c2, n_free + 2),
         };
         let hess = |d: &Dual2SVec64<N>| d.v2.unwrap_generic(Const::<N>, Const::<N>);
         let np = self.n_point_rows();
@@ -695,16 +695,16 @@ impl<'a, D: Derivatives> IdvdNlp<'a, D> {
         }
         // H_x = M' H_e M with M the map from free variables to effective ones
         let nf = x.len();
-        let mut m = DMatrix::zeros(ne, nf);
+        let mut m = DMatrix::zeros(n_dual, nf);
         for (ei, &k) in self.free_boundary.iter().enumerate() {
             m[(ei, k)] = 1.0;
         }
         for (li, &k) in self.free_law.iter().enumerate() {
             for c in 0..3 {
-                m[(nbf + c, k)] = self.coeff_map[li][c];
+                m[(n_free + c, k)] = self.coeff_map[li][c];
             }
         }
-        let he = DMatrix::from_fn(ne, ne, |i, j| he[(i, j)]);
+        let he = DMatrix::from_fn(n_dual, n_dual, |i, j| he[(i, j)]);
         *h = m.transpose() * he * &m;
         Ok(true)
     }
@@ -767,7 +767,7 @@ impl<D: Derivatives> Nlp for IdvdNlp<'_, D> {
             return Err(SolverError::Invalid("speed law not positive".into()));
         }
         let d = self.d;
-        let profile = Profile::new(d.model(), self.layout, &full).map_err(Self::invalid)?;
+        let profile = DecisionCurves::new(d.model(), self.layout, &full).map_err(Self::invalid)?;
         for j in 0..self.taus.len() {
             profile
                 .slacks_at(
@@ -810,8 +810,8 @@ impl<D: Derivatives> Nlp for IdvdNlp<'_, D> {
                 Ok(())
             }
             _ => {
-                let ne = self.free_boundary.len() + 3;
-                dispatch!(ne, self.gradient_n::<N>(x, g))
+                let n_dual = self.free_boundary.len() + 3;
+                dispatch!(n_dual, self.gradient_n::<N>(x, g))
             }
         }
     }
@@ -830,10 +830,10 @@ impl<D: Derivatives> Nlp for IdvdNlp<'_, D> {
                 j_eq[(0, c)] = *v;
             }
         }
-        let ne = self.free_boundary.len() + 3;
+        let n_dual = self.free_boundary.len() + 3;
         let taus = self.moving_taus(x)?;
         dispatch!(
-            ne.max(self.free_law.len()),
+            n_dual.max(self.free_law.len()),
             self.jacobian_n::<N>(x, rows, j_in, &taus)
         )
     }
@@ -846,9 +846,9 @@ impl<D: Derivatives> Nlp for IdvdNlp<'_, D> {
         y_in: &[f64],
         h: &mut DMatrix<f64>,
     ) -> Result<bool, SolverError> {
-        let ne = self.free_boundary.len() + 3;
+        let n_dual = self.free_boundary.len() + 3;
         let taus = self.moving_taus(x)?;
-        dispatch!(ne, self.hessian_n::<N>(x, sigma, y_eq, y_in, h, &taus))
+        dispatch!(n_dual, self.hessian_n::<N>(x, sigma, y_eq, y_in, h, &taus))
     }
 
     /// Semi-infinite screening: for each series the discrete local minima of the slack

@@ -2,7 +2,7 @@
 //! solves on the evaluation points, and the exchange rounds of the continuous mode.
 use super::dense::{dense_check, exchange, DenseCheck, DenseGrid, CONTINUOUS_TOL};
 use super::layout::Layout;
-use super::nlp::{Derivatives, Duals, HandWritten, IdvdNlp, MovingRow, Profile, MAX_FREE};
+use super::nlp::{DecisionCurves, Derivatives, Duals, HandWritten, IdvdNlp, MovingRow, MAX_FREE};
 use super::parallel::{par_map, pipelined};
 use super::starts::starts;
 use super::{Feasibility, Objective, Plan, PlanError, PlanSettings, QpBackend};
@@ -38,7 +38,7 @@ const SAME_POINT: f64 = 1e-7;
 
 /// One SQP solve's outcome.
 #[derive(Clone)]
-pub(crate) struct Run {
+pub(crate) struct StartSolve {
     pub violation: f64,
     /// The last iterate (where `hessian` belongs).
     pub last: Vec<f64>,
@@ -84,7 +84,7 @@ impl<D: Derivatives> Context<'_, D> {
         x0: &[f64],
         hessian: Option<&[f64]>,
         settings: &SqpSettings,
-    ) -> Run {
+    ) -> StartSolve {
         let mut nlp = IdvdNlp::new(self.d, self.layout, self.objective, taus.to_vec())
             .with_moving_rows(rows.to_vec());
         let mut scaled = Scaled {
@@ -99,7 +99,7 @@ impl<D: Derivatives> Context<'_, D> {
             QpBackend::Clarabel => Sqp::with_qp(settings.clone(), ClarabelQp::default())
                 .solve_from(&mut scaled, &z0, hessian, None),
         };
-        Run {
+        StartSolve {
             status: r.status,
             x: scaled.unscale(&r.x),
             f: r.f,
@@ -113,7 +113,7 @@ impl<D: Derivatives> Context<'_, D> {
 
 /// Whether two converged runs ended at the same point (within [`SAME_POINT`] in the
 /// variables scaled by `scale`).
-fn same_point(a: &Run, b: &Run, scale: &[f64]) -> bool {
+fn same_point(a: &StartSolve, b: &StartSolve, scale: &[f64]) -> bool {
     a.status.is_converged()
         && b.status.is_converged()
         && a.x.len() == b.x.len()
@@ -128,14 +128,14 @@ fn same_point(a: &Run, b: &Run, scale: &[f64]) -> bool {
 /// best first: the runs ranked by [`rank`] (feasible ones by objective, converged or not: a
 /// loose polish may stop short on the best branch), the winner and every feasible one within
 /// [`REFINE_MARGIN`] of it, without repeats of a converged point ([`same_point`]).
-fn refine_set(done: &[(usize, &(usize, Run))], scale: &[f64]) -> Vec<usize> {
-    let mut order: Vec<(usize, &Run)> = done.iter().map(|(j, c)| (*j, &c.1)).collect();
+fn refine_set(done: &[(usize, &(usize, StartSolve))], scale: &[f64]) -> Vec<usize> {
+    let mut order: Vec<(usize, &StartSolve)> = done.iter().map(|(j, c)| (*j, &c.1)).collect();
     // (stable: ties stay in start order)
     order.sort_by(|a, b| rank(a.1).total_cmp(&rank(b.1)));
     let Some(lead) = order.first().map(|c| c.1.f) else {
         return vec![];
     };
-    let mut keep: Vec<(usize, &Run)> = Vec::with_capacity(order.len());
+    let mut keep: Vec<(usize, &StartSolve)> = Vec::with_capacity(order.len());
     for (k, (j, run)) in order.into_iter().enumerate() {
         let close = run.violation <= 1e-6 && run.f <= lead * (1.0 + REFINE_MARGIN);
         if (k == 0 || close) && !keep.iter().any(|d| same_point(run, d.1, scale)) {
@@ -147,7 +147,7 @@ fn refine_set(done: &[(usize, &(usize, Run))], scale: &[f64]) -> Vec<usize> {
 
 /// Ranking of explored starts: feasible ones by objective, then infeasible ones by
 /// violation.
-fn rank(r: &Run) -> f64 {
+fn rank(r: &StartSolve) -> f64 {
     if r.violation <= 1e-6 {
         r.f
     } else {
@@ -156,7 +156,7 @@ fn rank(r: &Run) -> f64 {
 }
 
 /// Converged beats not converged; then the lower objective.
-fn better(a: &Run, b: &Run) -> bool {
+fn better(a: &StartSolve, b: &StartSolve) -> bool {
     match (a.status.is_converged(), b.status.is_converged()) {
         (true, false) => true,
         (false, true) => false,
@@ -310,18 +310,18 @@ fn run<D: Derivatives>(d: &D, s: &PlanSettings) -> Result<Plan, PlanError> {
     // The starts to polish, with their explored runs. When every start is polished the
     // ranking is not needed: each is explored and polished in one task (`None` below),
     // without waiting for the other explorations.
-    let cands: Vec<(usize, Option<Run>)> = if s.polish.max(1) >= start_points.len() {
+    let cands: Vec<(usize, Option<StartSolve>)> = if s.polish.max(1) >= start_points.len() {
         (0..start_points.len()).map(|i| (i, None)).collect()
     } else {
         let explored = par_map(threads, &start_points, |x0| explore_start(x0));
-        let mut ranked: Vec<(usize, Run)> = explored.into_iter().enumerate().collect();
+        let mut ranked: Vec<(usize, StartSolve)> = explored.into_iter().enumerate().collect();
         ranked.sort_by(|a, b| rank(&a.1).total_cmp(&rank(&b.1)));
         iterations += ranked.iter().map(|c| c.1.iterations).sum::<usize>();
         ranked.truncate(s.polish.max(1));
         ranked.into_iter().map(|(i, r)| (i, Some(r))).collect()
     };
     // polish the most promising to convergence on the coarse grid (warm quasi-Newton model)
-    let polish = |(i, explored): &(usize, Option<Run>)| -> (usize, Run) {
+    let polish = |(i, explored): &(usize, Option<StartSolve>)| -> (usize, StartSolve) {
         let fresh;
         let run = match explored {
             Some(r) => r,
@@ -340,8 +340,8 @@ fn run<D: Derivatives>(d: &D, s: &PlanSettings) -> Result<Plan, PlanError> {
     // then on the evaluation points: the coarse winner and every branch within
     // `REFINE_MARGIN` of it (the ranking of close branches can change with the grid), one
     // per coarse KKT point
-    let select = |done: &[(usize, &(usize, Run))]| refine_set(done, &ctx.scale);
-    let refine = |rows: &[MovingRow], (i, run): &(usize, Run)| -> (usize, Run) {
+    let select = |done: &[(usize, &(usize, StartSolve))]| refine_set(done, &ctx.scale);
+    let refine = |rows: &[MovingRow], (i, run): &(usize, StartSolve)| -> (usize, StartSolve) {
         let r = ctx.run(&taus, rows, &run.x, Some(&run.hessian), &polish_sqp);
         (*i, r)
     };
@@ -351,9 +351,9 @@ fn run<D: Derivatives>(d: &D, s: &PlanSettings) -> Result<Plan, PlanError> {
     let grid = || grid_cell.get_or_init(|| DenseGrid::new(model, s));
     // the dense check of a fine result (`None` if its curves cannot be built: then the final
     // report below gives the error)
-    let check_run = |run: &Run| -> Option<DenseCheck> {
+    let check_run = |run: &StartSolve| -> Option<DenseCheck> {
         let full = layout.full(&run.x);
-        let profile = Profile::new(model, &layout, &full).ok()?;
+        let profile = DecisionCurves::new(model, &layout, &full).ok()?;
         dense_check(model, &profile, grid()).ok()
     };
     // Continuous mode: when the evaluation points are the coarse grid (or coarser), the
@@ -380,7 +380,7 @@ fn run<D: Derivatives>(d: &D, s: &PlanSettings) -> Result<Plan, PlanError> {
                 true,
             )?;
         }
-        let kept: Vec<(usize, Run)> = keep.iter().map(|&j| polished[j].clone()).collect();
+        let kept: Vec<(usize, StartSolve)> = keep.iter().map(|&j| polished[j].clone()).collect();
         let fine = par_map(threads, &kept, |c| (refine(&rows, c), None));
         (polished, fine)
     } else {
@@ -399,7 +399,7 @@ fn run<D: Derivatives>(d: &D, s: &PlanSettings) -> Result<Plan, PlanError> {
     let explored: usize = cands.iter().flat_map(|c| &c.1).map(|r| r.iterations).sum();
     iterations = iterations + polished.iter().map(|c| c.1.iterations).sum::<usize>() - explored
         + fine.iter().map(|c| c.0 .1.iterations).sum::<usize>();
-    let mut best: Option<((usize, Run), Option<DenseCheck>)> = None;
+    let mut best: Option<((usize, StartSolve), Option<DenseCheck>)> = None;
     for c in fine {
         if best.as_ref().is_none_or(|b| better(&c.0 .1, &b.0 .1)) {
             best = Some(c);
@@ -431,7 +431,7 @@ fn run<D: Derivatives>(d: &D, s: &PlanSettings) -> Result<Plan, PlanError> {
                 // cannot converge with the rows (a saturated arc, say), their maximisers at
                 // the previous solution become fixed points, and the rounds go on with fixed
                 // points only.
-                let profile = Profile::new(model, &layout, &layout.full(&run.x))?;
+                let profile = DecisionCurves::new(model, &layout, &layout.full(&run.x))?;
                 for b in rows.drain(..) {
                     let t = profile.min_slack(&b).0;
                     if !taus.iter().any(|&x| (x - t).abs() < 1e-12) {
@@ -447,7 +447,7 @@ fn run<D: Derivatives>(d: &D, s: &PlanSettings) -> Result<Plan, PlanError> {
         }
     }
     let full = layout.full(&run.x);
-    let profile = Profile::new(model, &layout, &full)?;
+    let profile = DecisionCurves::new(model, &layout, &full)?;
     // the maximisers of the moving rows are evaluation points of the returned solution
     for b in &rows {
         let t = profile.min_slack(b).0;
@@ -503,11 +503,11 @@ fn run<D: Derivatives>(d: &D, s: &PlanSettings) -> Result<Plan, PlanError> {
 
 #[cfg(test)]
 mod tests {
-    use super::{same_point, Run, SAME_POINT};
+    use super::{same_point, StartSolve, SAME_POINT};
     use crate::SqpStatus;
 
-    fn run(x: Vec<f64>, status: SqpStatus) -> Run {
-        Run {
+    fn run(x: Vec<f64>, status: SqpStatus) -> StartSolve {
+        StartSolve {
             violation: 0.0,
             last: x.clone(),
             hessian: vec![],

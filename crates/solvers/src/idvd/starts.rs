@@ -1,7 +1,7 @@
 //! Deterministic starting points: the constant-speed guess, the same scaled to the control
 //! bounds, and seeded symmetry-breaking boundary variables.
 use super::layout::Layout;
-use super::nlp::Profile;
+use super::nlp::DecisionCurves;
 use super::PlanError;
 use flatness_core::problem::{FlatProblem, Hints};
 use flatness_core::rng::SplitMix64;
@@ -15,7 +15,7 @@ fn control_ratio<M: FlatProblem>(
     layout: &Layout,
     full: &[f64],
 ) -> Result<f64, PlanError> {
-    let profile = Profile::new(model, layout, full).map_err(PlanError::Model)?;
+    let profile = DecisionCurves::new(model, layout, full).map_err(PlanError::Model)?;
     let nc = model.n_control_series();
     let mut s = vec![0.0; model.n_series()];
     let mut r = 0.0f64;
