@@ -9,6 +9,7 @@
 use super::spec::Spec;
 use super::CliError;
 use flatness_core::Trajectory;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
 /// Samples of a figure unless `--samples` says otherwise.
@@ -178,6 +179,43 @@ fn plot_error(e: impl std::fmt::Display) -> CliError {
     CliError::Failed(format!("drawing the figure: {e}"))
 }
 
+/// A panel of the figures: `f64` axes on the SVG backend.
+type Chart<'a, 'b> = ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// The bounds `(lower, upper)` as dashed horizontal lines over `x = (from, to)`.
+fn draw_bounds(
+    chart: &mut Chart<'_, '_>,
+    x: (f64, f64),
+    (lower, upper): (f64, f64),
+    style: ShapeStyle,
+) -> Result<(), CliError> {
+    for level in [lower, upper] {
+        chart
+            .draw_series(DashedLineSeries::new(
+                [(x.0, level), (x.1, level)],
+                6,
+                4,
+                style,
+            ))
+            .map_err(plot_error)?;
+    }
+    Ok(())
+}
+
+/// The legend of the labelled series at `position`.
+fn draw_legend<'a, 'b: 'a>(
+    chart: &mut Chart<'a, 'b>,
+    position: SeriesLabelPosition,
+) -> Result<(), CliError> {
+    chart
+        .configure_series_labels()
+        .position(position)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+        .map_err(plot_error)
+}
+
 /// The SVG of the trajectory's time histories under `title`; `bounds` are drawn on the
 /// control panels.
 pub fn time_histories(
@@ -255,26 +293,11 @@ pub fn time_histories(
                     .legend(move |(x, y)| {
                         PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
                     });
-                if let Some((lo, hi)) = s.bound {
-                    for level in [lo, hi] {
-                        chart
-                            .draw_series(DashedLineSeries::new(
-                                [(x_range.0, level), (x_range.1, level)],
-                                6,
-                                4,
-                                color.stroke_width(1),
-                            ))
-                            .map_err(plot_error)?;
-                    }
+                if let Some(bound) = s.bound {
+                    draw_bounds(&mut chart, x_range, bound, color.stroke_width(1))?;
                 }
             }
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperRight)
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .draw()
-                .map_err(plot_error)?;
+            draw_legend(&mut chart, SeriesLabelPosition::UpperRight)?;
         }
         root.present().map_err(plot_error)?;
     }
@@ -381,26 +404,11 @@ pub fn comparison(
                     });
                 }
             }
-            if let Some((lo, hi)) = bound {
-                for level in [lo, hi] {
-                    chart
-                        .draw_series(DashedLineSeries::new(
-                            [(0.0, level), (t_max, level)],
-                            6,
-                            4,
-                            BLACK.stroke_width(1),
-                        ))
-                        .map_err(plot_error)?;
-                }
+            if let Some(bound) = bound {
+                draw_bounds(&mut chart, (0.0, t_max), bound, BLACK.stroke_width(1))?;
             }
             if k == 0 {
-                chart
-                    .configure_series_labels()
-                    .position(SeriesLabelPosition::LowerLeft)
-                    .background_style(WHITE.mix(0.85))
-                    .border_style(BLACK)
-                    .draw()
-                    .map_err(plot_error)?;
+                draw_legend(&mut chart, SeriesLabelPosition::LowerLeft)?;
             }
         }
         root.present().map_err(plot_error)?;
