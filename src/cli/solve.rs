@@ -164,12 +164,9 @@ impl Check {
     fn numbers(&self) -> Vec<f64> {
         match self {
             Check::Slew(c) => {
-                let mut v = vec![
-                    c.attitude_error_deg,
-                    c.rate_error,
-                    c.rate_scale,
-                    c.bound_violation,
-                ];
+                let mut v = vec![c.rate_scale, c.bound_violation];
+                v.extend(c.attitude_error_deg);
+                v.extend(c.rate_error);
                 if let Some((a, r)) = c.segment_errors {
                     v.extend([a, r]);
                 }
@@ -688,9 +685,10 @@ fn eigenaxis_check(m: &Maneuver, slew: &EigenaxisSlew) -> Result<SlewCheck, CliE
     }
     let rate_scale = slew.accel * h;
     Ok(SlewCheck {
-        attitude_error_deg,
-        rate_error,
+        attitude_error_deg: Some(attitude_error_deg),
+        rate_error: Some(rate_error),
         segment_errors: None,
+        segments: 0,
         rate_scale,
         bound_violation,
         bound_samples: tr.len(),

@@ -7,7 +7,7 @@ use crate::time_optimal::attitude_error_deg;
 use crate::{AttitudeError, Quat};
 use flatness_core::integrate::{integrate, Tolerances};
 use flatness_core::trajectory::linspace;
-use flatness_core::SpeedLaw;
+use flatness_core::{CoreError, SpeedLaw};
 use serde::Serialize;
 
 /// Final attitude error a verified slew may have, degrees.
@@ -19,22 +19,34 @@ pub const RATE_TOL: f64 = 1e-6;
 /// (everywhere in the continuous mode, at the evaluation points in the paper's setting).
 pub const BOUND_TOL: f64 = 1e-6;
 
-/// Segments of the multiple-shooting check.
+/// Segments of the multiple-shooting check (before any halving).
 pub const SEGMENTS: usize = 64;
+/// Times a multiple-shooting segment that misses the plan is halved, at most.
+pub const MAX_HALVINGS: u32 = 6;
+/// Integrator steps of the single flight; a flight that needs more has diverged from the
+/// plan (an unstable motion) and the check falls back to multiple shooting.
+const FLIGHT_STEPS: usize = 1_000_000;
+/// Integrator steps of one multiple-shooting piece; a piece that needs more is halved.
+const PIECE_STEPS: usize = 20_000;
 /// Samples of the bound check in the continuous mode.
 const CHECK_SAMPLES: usize = 4001;
 
 /// The outcome of [`SlewSolution::verify`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct SlewCheck {
-    /// Angle between the integrated final attitude and `q_f`, degrees.
-    pub attitude_error_deg: f64,
-    /// Largest final body-rate error, rad/s.
-    pub rate_error: f64,
+    /// Angle between the integrated final attitude and `q_f`, degrees (`None` when the
+    /// single flight diverged beyond the integrator's step budget).
+    pub attitude_error_deg: Option<f64>,
+    /// Largest final body-rate error, rad/s (`None` as for `attitude_error_deg`).
+    pub rate_error: Option<f64>,
     /// When the single flight misses (an unstable motion amplifies round-off): the largest
-    /// attitude (deg) and rate errors of 64 segments each flown from the planned
-    /// state.
+    /// attitude (deg) and rate errors of the multiple-shooting pieces, each flown from the
+    /// planned state.
     pub segment_errors: Option<(f64, f64)>,
+    /// Pieces of the multiple-shooting check: [`SEGMENTS`] segments, each halved (at most
+    /// [`MAX_HALVINGS`] times) until its flight ends on the plan; 0 when the single flight
+    /// passed.
+    pub segments: usize,
     /// The rate scale of the relative rate test, rad/s.
     pub rate_scale: f64,
     /// Largest relative excess over the torque bounds on the checked samples (0 within).
@@ -50,49 +62,16 @@ pub struct SlewCheck {
 impl SlewSolution {
     /// Check the slew independently of the planner: integrate Euler's equations and the
     /// kinematics from `(q0, w0)` under the planned torque (or, where the motion is unstable,
-    /// each of 64 segments from the planned state) (Dormand-Prince at a relative
-    /// tolerance of 1e-12, in the virtual argument: `dx/dtau = f(x, T(tau)) / lambda(tau)`,
-    /// which needs no inversion of `t(tau)`), compare the end with `(q_f, w_f)`, and sample
-    /// the torque through the generic flat-output path ([`flatness_core::trajectory::sample`],
+    /// by multiple shooting from the planned state) (Dormand-Prince at a relative tolerance
+    /// of 1e-12, in the virtual argument: `dx/dtau = f(x, T(tau)) / lambda(tau)`, which
+    /// needs no inversion of `t(tau)`), compare the end with `(q_f, w_f)`, and sample the
+    /// torque through the generic flat-output path ([`flatness_core::trajectory::sample`],
     /// not the planner's fast evaluator) where the bounds are imposed.
     pub fn verify(&self) -> Result<SlewCheck, AttitudeError> {
         let m = &self.maneuver;
-        let law = self.settings.speed_law;
-        let p = &self.speed_params;
-        let tol = Tolerances {
-            rtol: 1e-12,
-            atol: 1e-14,
-            max_steps: 1_000_000,
-        };
-        // the state (q, omega) flown from `x0` at tau = a to tau = b
-        let fly = |x0: &[f64], a: f64, b: f64| {
-            integrate(
-                |tau, x, dx| {
-                    let tau = tau.clamp(0.0, 1.0);
-                    let t = self.torque(tau);
-                    m.body.state_derivative(x, t, dx);
-                    let lam = law.lambda(p, tau)[0];
-                    for d in dx.iter_mut() {
-                        *d /= lam;
-                    }
-                },
-                a,
-                x0,
-                b,
-                tol,
-            )
-        };
-        // the errors of a flown state against the attitude and rate `q`, `w`
-        let errors = |x: &[f64], q: Quat<f64>, w: [f64; 3]| {
-            let qx = Quat::new(x[0], x[1], x[2], x[3]);
-            let qx = qx * (1.0 / qx.norm_sq().sqrt());
-            let r = (0..3).map(|i| (x[4 + i] - w[i]).abs()).fold(0.0, f64::max);
-            (attitude_error_deg(qx, q), r)
-        };
         let mut x0 = m.q0.to_array().to_vec();
         x0.extend(m.w0);
-        let x = fly(&x0, 0.0, 1.0)?;
-        let (attitude_error_deg, rate_error) = errors(&x, m.qf, m.wf);
+        let single = self.flown_errors(&x0, 0.0, 1.0, m.qf, m.wf, FLIGHT_STEPS)?;
         let taus = match self.settings.feasibility {
             Feasibility::Continuous => {
                 let mut t = linspace(CHECK_SAMPLES);
@@ -120,39 +99,113 @@ impl SlewSolution {
             .map(|i| m.bounds.max[i].min(-m.bounds.min[i]) / inertia[i][i])
             .fold(f64::INFINITY, f64::min);
         let rate_scale = rate_scale.max(accel * self.tf);
-        let within = |a: f64, r: f64| a <= ATTITUDE_TOL_DEG && r <= RATE_TOL * rate_scale;
+        let within = |(a, r): (f64, f64)| a <= ATTITUDE_TOL_DEG && r <= RATE_TOL * rate_scale;
         // An unstable motion (about the intermediate principal axis, say) amplifies the
-        // integrator's round-off exponentially over the slew, whatever the plan. Then each of
-        // `SEGMENTS` segments is flown from the planned state at its start and must end on
-        // the plan (multiple shooting): the plan is a solution of the dynamics, and it meets
-        // the end conditions by construction.
-        let segments = if within(attitude_error_deg, rate_error) {
-            None
-        } else {
-            let grid = linspace(SEGMENTS + 1);
-            let states = self.trajectory_at(&grid)?.states;
-            let (mut worst_a, mut worst_r) = (0.0f64, 0.0f64);
-            for k in 0..SEGMENTS {
-                let x = fly(&states[k][..7], grid[k], grid[k + 1])?;
-                let s = &states[k + 1];
-                let (a, r) = errors(&x, Quat::new(s[0], s[1], s[2], s[3]), [s[4], s[5], s[6]]);
-                worst_a = worst_a.max(a);
-                worst_r = worst_r.max(r);
+        // integrator's round-off exponentially over the slew, whatever the plan. Then the
+        // slew is checked by multiple shooting: each of `SEGMENTS` segments is flown from the
+        // planned state at its start and must end on the plan; a segment that misses is
+        // halved (a fast instability needs short pieces). The plan is then a solution of the
+        // dynamics, and it meets the end conditions by construction.
+        let shooting = match single {
+            Some(e) if within(e) => None,
+            _ => {
+                let grid = linspace(SEGMENTS + 1);
+                let mut shooting = Shooting::default();
+                for k in 0..SEGMENTS {
+                    shooting.check(self, grid[k], grid[k + 1], MAX_HALVINGS, &within)?;
+                }
+                Some(shooting)
             }
-            Some((worst_a, worst_r))
         };
-        let flown = match segments {
-            None => true,
-            Some((a, r)) => within(a, r),
-        };
+        let flown = shooting.as_ref().is_none_or(|s| within(s.worst));
         Ok(SlewCheck {
-            attitude_error_deg,
-            rate_error,
-            segment_errors: segments,
+            attitude_error_deg: single.map(|e| e.0),
+            rate_error: single.map(|e| e.1),
+            segment_errors: shooting.as_ref().map(|s| s.worst),
+            segments: shooting.map_or(0, |s| s.pieces),
             rate_scale,
             bound_violation,
             bound_samples: taus.len(),
             passed: flown && bound_violation <= BOUND_TOL,
         })
+    }
+
+    /// The attitude (deg) and rate errors against `(q, w)` of the state flown from `x0` at
+    /// `tau = a` to `tau = b`; `None` when the flight needs more than `steps` integrator
+    /// steps (it has diverged).
+    fn flown_errors(
+        &self,
+        x0: &[f64],
+        a: f64,
+        b: f64,
+        q: Quat<f64>,
+        w: [f64; 3],
+        steps: usize,
+    ) -> Result<Option<(f64, f64)>, AttitudeError> {
+        let (m, law, p) = (&self.maneuver, self.settings.speed_law, &self.speed_params);
+        let tol = Tolerances {
+            rtol: 1e-12,
+            atol: 1e-14,
+            max_steps: steps,
+        };
+        let rhs = |tau: f64, x: &[f64], dx: &mut [f64]| {
+            let tau = tau.clamp(0.0, 1.0);
+            m.body.state_derivative(x, self.torque(tau), dx);
+            let lam = law.lambda(p, tau)[0];
+            for d in dx.iter_mut() {
+                *d /= lam;
+            }
+        };
+        let x = match integrate(rhs, a, x0, b, tol) {
+            Ok(x) => x,
+            Err(CoreError::NoConvergence { .. }) => return Ok(None),
+            Err(e) => return Err(e.into()),
+        };
+        let qx = Quat::new(x[0], x[1], x[2], x[3]);
+        let qx = qx * (1.0 / qx.norm_sq().sqrt());
+        let r = (0..3).map(|i| (x[4 + i] - w[i]).abs()).fold(0.0, f64::max);
+        Ok(Some((attitude_error_deg(qx, q), r)))
+    }
+}
+
+/// The running result of the multiple-shooting check.
+#[derive(Default)]
+struct Shooting {
+    /// Largest attitude (deg) and rate errors of the pieces kept.
+    worst: (f64, f64),
+    /// Pieces kept.
+    pieces: usize,
+}
+
+impl Shooting {
+    /// Fly `[a, b]` from the planned state at `a` and compare with the plan at `b`; when
+    /// the piece misses (or diverges) and `halvings` remain, check both halves instead.
+    fn check(
+        &mut self,
+        sol: &SlewSolution,
+        a: f64,
+        b: f64,
+        halvings: u32,
+        within: &impl Fn((f64, f64)) -> bool,
+    ) -> Result<(), AttitudeError> {
+        let s = sol.trajectory_at(&[a, b])?.states;
+        let (x0, x1) = (&s[0][..7], &s[1]);
+        let qb = Quat::new(x1[0], x1[1], x1[2], x1[3]);
+        let e = sol.flown_errors(x0, a, b, qb, [x1[4], x1[5], x1[6]], PIECE_STEPS)?;
+        match e {
+            Some(e) if within(e) || halvings == 0 => self.keep(e),
+            None if halvings == 0 => self.keep((f64::INFINITY, f64::INFINITY)),
+            _ => {
+                let mid = 0.5 * (a + b);
+                self.check(sol, a, mid, halvings - 1, within)?;
+                self.check(sol, mid, b, halvings - 1, within)?;
+            }
+        }
+        Ok(())
+    }
+
+    fn keep(&mut self, (a, r): (f64, f64)) {
+        self.worst = (self.worst.0.max(a), self.worst.1.max(r));
+        self.pieces += 1;
     }
 }
