@@ -20,7 +20,7 @@ mod verify;
 pub use jacobian::SlewTangent;
 pub use model::{SlewCurves, SlewProblem};
 pub use solvers::idvd::{Feasibility, Objective, QpBackend};
-pub use verify::{SlewCheck, ATTITUDE_TOL_DEG, BOUND_TOL, RATE_TOL};
+pub use verify::{SlewCheck, ATTITUDE_TOL_DEG, BOUND_TOL, MAX_HALVINGS, RATE_TOL, SEGMENTS};
 
 use crate::bernstein::cumulative;
 use crate::rigid_body::body_rates;
