@@ -26,7 +26,7 @@ use idvd::core::{FlatProblem, SpeedLawKind};
 use idvd::paper::PAPER;
 use idvd::solvers::argmin_sqp::{ArgminSqp, SqpIterState};
 use idvd::solvers::idvd::{starts, HandWritten, IdvdNlp, Layout, Objective};
-use idvd::solvers::{Nlp, Sqp, SqpSettings};
+use idvd::solvers::{Jacobian, Nlp, Screening, Sqp, SqpSettings};
 use nalgebra::DMatrix;
 
 fn jacobian(c: &mut Criterion) {
@@ -144,7 +144,7 @@ fn argmin_overhead(c: &mut Criterion) {
         let hand = HandWritten(&problem);
         let nlp = || IdvdNlp::new(&hand, &layout, Objective::Time, linspace(50));
         let settings = SqpSettings::default();
-        let direct = || Sqp::new(settings.clone()).solve(&mut nlp(), &x0, None);
+        let direct = || Sqp::new(settings.clone()).solve(&mut nlp(), &x0);
         let executor = || {
             Executor::new(nlp(), ArgminSqp::new(Sqp::new(settings.clone())))
                 .configure(|s: SqpIterState| s.param(x0.clone()))

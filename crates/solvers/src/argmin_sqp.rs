@@ -3,7 +3,8 @@
 //! iteration limits.
 //!
 //! Each argmin iteration is one [`Sqp::next_iter`], so the iterates are those of
-//! [`Sqp::solve`]. The parameter vector is a `Vec<f64>`; the problem is any [`Nlp`].
+//! [`Sqp::solve`]. The parameter vector is a `Vec<f64>`; the problem is any [`Gradient`] +
+//! [`Jacobian`] problem (every inequality row linearised, BFGS).
 //!
 //! argmin ranks iterates by cost alone, which for a constrained problem would let an
 //! infeasible point with a low objective count as the best. The state's cost is therefore the
@@ -19,7 +20,7 @@
 //! use argmin::core::{observers::ObserverMode, Executor, State};
 //! use nalgebra::DMatrix;
 //! use solvers::argmin_sqp::{ArgminSqp, SqpIterState};
-//! use solvers::{Nlp, NlpDims, SolverError, Sqp, SqpSettings};
+//! use solvers::{Gradient, Jacobian, Nlp, NlpDims, SolverError, Sqp, SqpSettings};
 //!
 //! /// min (x0 - 1)^2 + (x1 - 2)^2  s.t.  x0 + x1 <= 2
 //! struct P;
@@ -30,11 +31,15 @@
 //!         c[0] = 2.0 - x[0] - x[1];
 //!         Ok((x[0] - 1.0).powi(2) + (x[1] - 2.0).powi(2))
 //!     }
+//! }
+//! impl Gradient for P {
 //!     fn gradient(&mut self, x: &[f64], g: &mut [f64]) -> Result<(), SolverError> {
 //!         g[0] = 2.0 * (x[0] - 1.0);
 //!         g[1] = 2.0 * (x[1] - 2.0);
 //!         Ok(())
 //!     }
+//! }
+//! impl Jacobian for P {
 //!     fn jacobian(&mut self, _: &[f64], rows: &[usize], _: &mut DMatrix<f64>, j: &mut DMatrix<f64>) -> Result<(), SolverError> {
 //!         for (i, _) in rows.iter().enumerate() { j[(i, 0)] = -1.0; j[(i, 1)] = -1.0; }
 //!         Ok(())
@@ -52,9 +57,10 @@
 //! assert!(result.status.is_converged());
 //! ```
 use crate::goldfarb_idnani::GoldfarbIdnani;
-use crate::nlp::Nlp;
+use crate::nlp::{Gradient, Jacobian};
 use crate::qp::QpSolver;
 use crate::sqp::{Sqp, SqpResult, SqpSettings, SqpState, SqpStatus};
+use crate::sqp_problem::SqpProblem;
 use argmin::core::{
     ArgminError, Error, IterState, Problem, Solver, State, TerminationReason, TerminationStatus, KV,
 };
@@ -121,7 +127,7 @@ fn cost(state: &SqpState, settings: &SqpSettings) -> f64 {
     }
 }
 
-impl<O: Nlp, Q: QpSolver> Solver<O, SqpIterState> for ArgminSqp<Q> {
+impl<O: Gradient + Jacobian, Q: QpSolver> Solver<O, SqpIterState> for ArgminSqp<Q> {
     fn name(&self) -> &str {
         "SQP"
     }
@@ -145,7 +151,10 @@ impl<O: Nlp, Q: QpSolver> Solver<O, SqpIterState> for ArgminSqp<Q> {
         })?;
         self.end = None;
         self.failed = None;
-        match self.sqp.init(prob, &x0, self.hessian.as_deref()) {
+        match self
+            .sqp
+            .init(&mut SqpProblem::new(prob), &x0, self.hessian.as_deref())
+        {
             Ok(sqp_state) => {
                 let c = cost(&sqp_state, &self.sqp.settings);
                 state = state.param(sqp_state.x().to_vec()).cost(c);
@@ -171,7 +180,7 @@ impl<O: Nlp, Q: QpSolver> Solver<O, SqpIterState> for ArgminSqp<Q> {
             }
             .into());
         };
-        self.end = self.sqp.next_iter(prob, sqp_state);
+        self.end = self.sqp.next_iter(&mut SqpProblem::new(prob), sqp_state);
         let kv = sqp_state.take_iteration().map(|it| {
             let mut kv = KV::new();
             kv.insert("f", it.f.into())

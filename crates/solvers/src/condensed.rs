@@ -23,9 +23,8 @@ use faer::linalg::solvers::{PartialPivLu, Solve};
 use faer::{Accum, Mat, Par};
 
 /// Dependent variables and the equality rows that fix them (as many of each; the block of
-/// the constraint matrix they form must be nonsingular), declared by a
-/// [`crate::SparseNlp`] so that [`crate::SparseSqp`] condenses its QPs onto the other
-/// variables.
+/// the constraint matrix they form must be nonsingular), given to
+/// [`crate::SparseSqp::condensing`] so that it condenses its QPs onto the other variables.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Condensing {
     /// The dependent variables (e.g. the states at the collocation nodes).

@@ -1,17 +1,18 @@
 //! # solvers
 //!
-//! Constrained nonlinear programming that knows no physics: the [`Nlp`] interface
-//! (objective, equalities, inequalities, bounds, Jacobian rows of a working set), a
+//! Constrained nonlinear programming that knows no physics: the problem as one small trait
+//! per capability ([`Nlp`]: sizes, bounds, values; [`Gradient`], [`Jacobian`],
+//! [`Screening`], [`LagrangianHessian`], [`SparseJacobian`], [`BlockHessian`]), a
 //! line-search [`Sqp`] method with damped BFGS and an l1 merit function, and two QP
 //! backends behind [`QpSolver`]: the dense dual active-set method of Goldfarb & Idnani
-//! and Clarabel's interior point. For large sparse problems: [`SparseNlp`] (sparse Jacobian,
-//! element-block Lagrangian Hessian) and [`SparseSqp`] on Clarabel's sparse QPs; and the
+//! and Clarabel's interior point. For large sparse problems: [`SparseSqp`] on Clarabel's
+//! sparse QPs (sparse Jacobian, element-block Lagrangian Hessian); and the
 //! direct transcription of an [`OptimalControlProblem`] by the Gauss pseudospectral method
 //! ([`Pseudospectral`], with a Radau variant) built on them.
 //!
 //! ```
 //! use nalgebra::DMatrix;
-//! use solvers::{Nlp, NlpDims, Sqp, SqpSettings, SolverError};
+//! use solvers::{Gradient, Jacobian, Nlp, NlpDims, Sqp, SqpSettings, SolverError};
 //!
 //! /// min (x0 - 1)^2 + (x1 - 2)^2  s.t.  x0 + x1 <= 2
 //! struct P;
@@ -22,17 +23,21 @@
 //!         c[0] = 2.0 - x[0] - x[1];
 //!         Ok((x[0] - 1.0).powi(2) + (x[1] - 2.0).powi(2))
 //!     }
+//! }
+//! impl Gradient for P {
 //!     fn gradient(&mut self, x: &[f64], g: &mut [f64]) -> Result<(), SolverError> {
 //!         g[0] = 2.0 * (x[0] - 1.0);
 //!         g[1] = 2.0 * (x[1] - 2.0);
 //!         Ok(())
 //!     }
+//! }
+//! impl Jacobian for P {
 //!     fn jacobian(&mut self, _: &[f64], rows: &[usize], _: &mut DMatrix<f64>, j: &mut DMatrix<f64>) -> Result<(), SolverError> {
 //!         for (i, _) in rows.iter().enumerate() { j[(i, 0)] = -1.0; j[(i, 1)] = -1.0; }
 //!         Ok(())
 //!     }
 //! }
-//! let r = Sqp::new(SqpSettings::default()).solve(&mut P, &[0.0, 0.0], None);
+//! let r = Sqp::new(SqpSettings::default()).solve(&mut P, &[0.0, 0.0]);
 //! assert!(r.status.is_converged());
 //! assert!((r.x[0] - 0.5).abs() < 1e-8 && (r.x[1] - 1.5).abs() < 1e-8);
 //! ```
@@ -45,6 +50,7 @@ mod condensed;
 mod error;
 mod goldfarb_idnani;
 pub mod idvd;
+mod line_search;
 mod nlp;
 mod ocp;
 mod pseudospectral;
@@ -53,12 +59,15 @@ mod scaled;
 mod sparse;
 mod sparse_sqp;
 mod sqp;
+mod sqp_problem;
 
 pub use clarabel_qp::ClarabelQp;
 pub use condensed::{CondensedQp, Condensing};
 pub use error::SolverError;
 pub use goldfarb_idnani::GoldfarbIdnani;
-pub use nlp::{Nlp, NlpDims};
+pub use nlp::{
+    BlockHessian, Gradient, Jacobian, LagrangianHessian, Nlp, NlpDims, Screening, SparseJacobian,
+};
 pub use ocp::OptimalControlProblem;
 pub use pseudospectral::{
     Collocation, MultiplierGuess, NodeTrajectory, Pseudospectral, PseudospectralNlp,
@@ -66,8 +75,8 @@ pub use pseudospectral::{
 };
 pub use qp::{DenseQp, QpSolution, QpSolver};
 pub use scaled::Scaled;
-pub use sparse_sqp::{SparseNlp, SparseSqp, SparseSqpSettings};
+pub use sparse_sqp::{SparseSqp, SparseSqpSettings};
 pub use sqp::{
-    HessianApproximation, Iteration, KktResiduals, Observer, Sqp, SqpResult, SqpSettings, SqpState,
-    SqpStatus,
+    Iteration, KktResiduals, Observer, Sqp, SqpResult, SqpSettings, SqpState, SqpStatus,
 };
+pub use sqp_problem::SqpProblem;

@@ -1,4 +1,21 @@
-//! The constrained nonlinear program interface.
+//! The constrained nonlinear program, one trait per capability.
+//!
+//! [`Nlp`] is what every solver needs: the sizes, the bounds and the values of the objective
+//! and the constraints at a point. Derivatives and structure are further traits, and each
+//! solver states the ones it needs in its bounds (as argmin's solvers bound their problem
+//! by `CostFunction`, `Gradient`, `Hessian`):
+//!
+//! | trait | what it gives | needed by |
+//! |---|---|---|
+//! | [`Gradient`] | the objective gradient | both SQPs |
+//! | [`Jacobian`] | dense Jacobian rows of the equalities and of chosen inequalities | [`crate::Sqp`] |
+//! | [`Screening`] | the inequality rows worth linearising at a point | [`crate::Sqp`], declared with [`crate::SqpProblem::screened`] |
+//! | [`LagrangianHessian`] | the dense Lagrangian Hessian | [`crate::Sqp`], declared with [`crate::SqpProblem::exact_hessian`] |
+//! | [`SparseJacobian`] | the Jacobian's structural nonzeros and their values | [`crate::SparseSqp`] |
+//! | [`BlockHessian`] | the Lagrangian Hessian as dense element blocks | [`crate::SparseSqp`] |
+//!
+//! Derivatives are the implementation's business (the IDVD and pseudospectral problems use
+//! num-dual).
 use crate::SolverError;
 use nalgebra::DMatrix;
 
@@ -13,12 +30,11 @@ pub struct NlpDims {
     pub m_in: usize,
 }
 
-/// `min f(x)` subject to `c_eq(x) = 0`, `c_in(x) >= 0`, `lb <= x <= ub`.
+/// `min f(x)` subject to `c_eq(x) = 0`, `c_in(x) >= 0`, `lb <= x <= ub`: sizes, bounds
+/// and values.
 ///
-/// Derivatives are the implementation's business (the IDVD and pseudospectral problems use
-/// num-dual). Inequalities may be many (torque bounds at every evaluation point): the
-/// solver asks for Jacobian rows of a working set only, which
-/// [`Nlp::working_set`] may choose (semi-infinite "constraint screening").
+/// The objective and the constraints are evaluated together because they usually share
+/// their work (the IDVD problem's objective and control bounds come from the same curves).
 pub trait Nlp {
     /// Problem sizes.
     fn dims(&self) -> NlpDims;
@@ -26,9 +42,18 @@ pub trait Nlp {
     fn bounds(&self) -> (Vec<f64>, Vec<f64>);
     /// Objective and all constraint values at `x`.
     fn eval(&mut self, x: &[f64], c_eq: &mut [f64], c_in: &mut [f64]) -> Result<f64, SolverError>;
-    /// Objective gradient.
+}
+
+/// The objective gradient.
+pub trait Gradient: Nlp {
+    /// `grad f(x)` into `g`.
     fn gradient(&mut self, x: &[f64], g: &mut [f64]) -> Result<(), SolverError>;
-    /// Jacobian of `c_eq` (`m_eq x n`) and of the inequality rows `rows` (`rows.len() x n`).
+}
+
+/// Dense Jacobian rows.
+pub trait Jacobian: Nlp {
+    /// Jacobian of `c_eq` (`m_eq x n`) and of the inequality rows `rows` (`rows.len() x n`,
+    /// in the order of `rows`).
     fn jacobian(
         &mut self,
         x: &[f64],
@@ -36,34 +61,54 @@ pub trait Nlp {
         j_eq: &mut DMatrix<f64>,
         j_in: &mut DMatrix<f64>,
     ) -> Result<(), SolverError>;
-    /// Structural nonzeros `(row, col)` of the full constraint Jacobian (rows `0..m_eq` the
-    /// equalities, then the inequalities), for sparse solvers; `None` (the default): dense.
-    fn jacobian_structure(&self) -> Option<Vec<(usize, usize)>> {
-        None
-    }
-    /// Values of the structural nonzeros at `x`, in the order of
-    /// [`Nlp::jacobian_structure`].
-    fn jacobian_values(&mut self, _x: &[f64], _values: &mut [f64]) -> Result<(), SolverError> {
-        Err(SolverError::Invalid(
-            "this problem has no sparse Jacobian".into(),
-        ))
-    }
-    /// The Lagrangian Hessian `sigma grad^2 f - sum y_eq grad^2 c_eq - sum y_in grad^2 c_in`
-    /// (`y_in` over all inequality rows) into `h`; `Ok(false)` (the default) when the problem
-    /// does not provide it.
+}
+
+/// Semi-infinite constraint screening: of many inequalities (control bounds at every
+/// evaluation point), the rows worth linearising at a point.
+pub trait Screening: Nlp {
+    /// Inequality rows to linearise at `x`, given all inequality values `c_in` there. The
+    /// solver adds the rows that are violated or carry a multiplier.
+    fn working_set(&self, x: &[f64], c_in: &[f64]) -> Vec<usize>;
+}
+
+/// The exact Lagrangian Hessian, dense.
+pub trait LagrangianHessian: Nlp {
+    /// `sigma grad^2 f - sum y_eq grad^2 c_eq - sum y_in grad^2 c_in` (`y_in` over all
+    /// inequality rows) into `h` (`n x n`); `Ok(false)` where it cannot be formed at this
+    /// `x` (the solver keeps its previous model for the step).
     fn lagrangian_hessian(
         &mut self,
-        _x: &[f64],
-        _sigma: f64,
-        _y_eq: &[f64],
-        _y_in: &[f64],
-        _h: &mut DMatrix<f64>,
-    ) -> Result<bool, SolverError> {
-        Ok(false)
-    }
-    /// Inequality rows to linearise at `x` (all by default). Rows that are violated or
-    /// carry a multiplier are always added by the solver.
-    fn working_set(&self, _x: &[f64], c_in: &[f64]) -> Vec<usize> {
-        (0..c_in.len()).collect()
-    }
+        x: &[f64],
+        sigma: f64,
+        y_eq: &[f64],
+        y_in: &[f64],
+        h: &mut DMatrix<f64>,
+    ) -> Result<bool, SolverError>;
+}
+
+/// A sparse constraint Jacobian.
+pub trait SparseJacobian: Nlp {
+    /// Structural nonzeros `(row, col)` of the constraint Jacobian: rows `0..m_eq` are the
+    /// equalities, rows `m_eq..m_eq + m_in` the inequalities. Duplicates are summed.
+    fn jacobian_structure(&self) -> Vec<(usize, usize)>;
+    /// Jacobian values in the order of [`SparseJacobian::jacobian_structure`].
+    fn jacobian_values(&mut self, x: &[f64], values: &mut [f64]) -> Result<(), SolverError>;
+}
+
+/// The Lagrangian Hessian as a sum of small dense element blocks (one per collocation
+/// node, say), `H = sum_b E_b H_b E_b'`.
+pub trait BlockHessian: Nlp {
+    /// Variable indices of each element block (no index twice in one block).
+    fn hessian_blocks(&self) -> Vec<Vec<usize>>;
+    /// The element blocks of `sigma grad^2 f - sum y_eq grad^2 c_eq - sum y_in grad^2 c_in`,
+    /// each dense and row-major, concatenated in the order of
+    /// [`BlockHessian::hessian_blocks`].
+    fn hessian_values(
+        &mut self,
+        x: &[f64],
+        sigma: f64,
+        y_eq: &[f64],
+        y_in: &[f64],
+        values: &mut [f64],
+    ) -> Result<(), SolverError>;
 }

@@ -21,14 +21,14 @@
 //! Variables are node-major, `[x_1, u_1, x_2, u_2, ..., X_f, t_f]` (the fixed initial state
 //! is not a variable), so each node's derivatives form one dense block: a `DualSVec64`
 //! Jacobian and a `Dual2SVec64` Hessian of `s . f(x, u)` per node (and one for `psi`),
-//! scattered into the sparse matrices of [`SparseNlp`].
+//! scattered into the sparse matrices of [`SparseJacobian`] and [`BlockHessian`].
 use crate::collocation::{
     barycentric_weights, differentiation_matrix, legendre_gauss, legendre_gauss_radau,
 };
 use crate::condensed::Condensing;
-use crate::nlp::NlpDims;
+use crate::nlp::{BlockHessian, Gradient, Nlp, NlpDims, SparseJacobian};
 use crate::ocp::OptimalControlProblem;
-use crate::sparse_sqp::{SparseNlp, SparseSqp, SparseSqpSettings};
+use crate::sparse_sqp::{SparseSqp, SparseSqpSettings};
 use crate::sqp::{KktResiduals, Observer, SqpStatus};
 use crate::SolverError;
 use nalgebra::{Const, U1};
@@ -614,7 +614,7 @@ impl<'a, P: OptimalControlProblem> PseudospectralNlp<'a, P> {
     }
 }
 
-impl<P: OptimalControlProblem> SparseNlp for PseudospectralNlp<'_, P> {
+impl<P: OptimalControlProblem> Nlp for PseudospectralNlp<'_, P> {
     fn dims(&self) -> NlpDims {
         let quad = self.nf;
         NlpDims {
@@ -623,7 +623,6 @@ impl<P: OptimalControlProblem> SparseNlp for PseudospectralNlp<'_, P> {
             m_in: self.nodes() * self.np,
         }
     }
-
     fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
         let (ulb, uub) = self.problem.control_bounds();
         let (xlb, xub) = self.problem.state_bounds();
@@ -647,7 +646,6 @@ impl<P: OptimalControlProblem> SparseNlp for PseudospectralNlp<'_, P> {
         ub[self.tf_col()] = tub;
         (lb, ub)
     }
-
     fn eval(&mut self, x: &[f64], c_eq: &mut [f64], c_in: &mut [f64]) -> Result<f64, SolverError> {
         let nx = self.nx;
         for k in 0..self.nodes() {
@@ -685,19 +683,22 @@ impl<P: OptimalControlProblem> SparseNlp for PseudospectralNlp<'_, P> {
             .final_residual(&xf, &mut c_eq[base..base + self.nf]);
         Ok(tf)
     }
+}
 
+impl<P: OptimalControlProblem> Gradient for PseudospectralNlp<'_, P> {
     fn gradient(&mut self, _x: &[f64], g: &mut [f64]) -> Result<(), SolverError> {
         g.iter_mut().for_each(|v| *v = 0.0);
         g[self.tf_col()] = 1.0;
         Ok(())
     }
+}
 
+impl<P: OptimalControlProblem> SparseJacobian for PseudospectralNlp<'_, P> {
     fn jacobian_structure(&self) -> Vec<(usize, usize)> {
         let mut e = Vec::new();
         self.jacobian_entries(None, &mut |r, c, _| e.push((r, c)));
         e
     }
-
     fn jacobian_values(&mut self, x: &[f64], values: &mut [f64]) -> Result<(), SolverError> {
         let nd = self.derivs(x);
         let (_, fj) = self.final_jacobian(&self.final_state_of(x));
@@ -708,20 +709,9 @@ impl<P: OptimalControlProblem> SparseNlp for PseudospectralNlp<'_, P> {
         });
         Ok(())
     }
+}
 
-    /// The states (node values, and Radau's `X_f`) are fixed by the collocation rows once
-    /// the controls and `t_f` are chosen: condense the QPs onto those.
-    fn condensing(&self) -> Option<Condensing> {
-        let mut variables: Vec<usize> = (0..self.nodes())
-            .filter_map(|k| self.x_col(k))
-            .chain(self.xf_col)
-            .flat_map(|c| c..c + self.nx)
-            .collect();
-        variables.sort_unstable();
-        let rows = (0..self.nodes() * self.nx).collect();
-        Some(Condensing { variables, rows })
-    }
-
+impl<P: OptimalControlProblem> BlockHessian for PseudospectralNlp<'_, P> {
     fn hessian_blocks(&self) -> Vec<Vec<usize>> {
         let mut blocks: Vec<Vec<usize>> = (0..self.nodes())
             .map(|k| {
@@ -740,7 +730,6 @@ impl<P: OptimalControlProblem> SparseNlp for PseudospectralNlp<'_, P> {
         }
         blocks
     }
-
     fn hessian_values(
         &mut self,
         x: &[f64],
@@ -806,6 +795,21 @@ impl<P: OptimalControlProblem> SparseNlp for PseudospectralNlp<'_, P> {
             }
         }
         Ok(())
+    }
+}
+
+impl<P: OptimalControlProblem> PseudospectralNlp<'_, P> {
+    /// The states (node values, and Radau's `X_f`) are fixed by the collocation rows once
+    /// the controls and `t_f` are chosen: the QPs are condensed onto those.
+    pub fn condensing(&self) -> Condensing {
+        let mut variables: Vec<usize> = (0..self.nodes())
+            .filter_map(|k| self.x_col(k))
+            .chain(self.xf_col)
+            .flat_map(|c| c..c + self.nx)
+            .collect();
+        variables.sort_unstable();
+        let rows = (0..self.nodes() * self.nx).collect();
+        Condensing { variables, rows }
     }
 }
 
@@ -1044,7 +1048,9 @@ impl Pseudospectral {
             y.resize(dims.m_eq + dims.m_in, 0.0);
             y
         });
-        let r = SparseSqp::new(self.sqp.clone()).solve_from(&mut nlp, &x0, y0.as_deref(), observer);
+        let r = SparseSqp::new(self.sqp.clone())
+            .condensing(nlp.condensing())
+            .solve_from(&mut nlp, &x0, y0.as_deref(), observer);
         let nx = nlp.nx;
         let costates = (0..nlp.nodes())
             .map(|k| {

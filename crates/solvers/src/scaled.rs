@@ -1,5 +1,6 @@
-//! Diagonal variable scaling of an [`Nlp`]: the solver works on `z` with `x = s * z`.
-use crate::nlp::{Nlp, NlpDims};
+//! Diagonal variable scaling of an [`Nlp`]: the solver works on `z` with `x = s * z`. Each
+//! capability of the problem is one of the scaled problem.
+use crate::nlp::{Gradient, Jacobian, LagrangianHessian, Nlp, NlpDims, Screening};
 use crate::SolverError;
 use nalgebra::DMatrix;
 
@@ -35,12 +36,18 @@ impl<P: Nlp> Nlp for Scaled<'_, P> {
         let x = self.unscale(z);
         self.inner.eval(&x, c_eq, c_in)
     }
+}
+
+impl<P: Gradient> Gradient for Scaled<'_, P> {
     fn gradient(&mut self, z: &[f64], g: &mut [f64]) -> Result<(), SolverError> {
         let x = self.unscale(z);
         self.inner.gradient(&x, g)?;
         g.iter_mut().zip(&self.scale).for_each(|(gi, s)| *gi *= s);
         Ok(())
     }
+}
+
+impl<P: Jacobian> Jacobian for Scaled<'_, P> {
     fn jacobian(
         &mut self,
         z: &[f64],
@@ -56,6 +63,9 @@ impl<P: Nlp> Nlp for Scaled<'_, P> {
         }
         Ok(())
     }
+}
+
+impl<P: LagrangianHessian> LagrangianHessian for Scaled<'_, P> {
     fn lagrangian_hessian(
         &mut self,
         z: &[f64],
@@ -75,6 +85,9 @@ impl<P: Nlp> Nlp for Scaled<'_, P> {
         }
         Ok(true)
     }
+}
+
+impl<P: Screening> Screening for Scaled<'_, P> {
     fn working_set(&self, z: &[f64], c_in: &[f64]) -> Vec<usize> {
         self.inner.working_set(&self.unscale(z), c_in)
     }

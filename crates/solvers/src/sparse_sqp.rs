@@ -10,7 +10,7 @@
 //! accepted by backtracking on the l1 merit function, with one second-order correction
 //! when the full step is rejected (the Maratos effect).
 //!
-//! A problem that declares dependent variables ([`SparseNlp::condensing`]: the states of a
+//! A solve that is given dependent variables ([`SparseSqp::condensing`]: the states of a
 //! transcription, fixed by its collocation rows) gets its QPs condensed onto the other
 //! variables ([`crate::condensed`]; one dense LU per SQP iteration, and a small dense QP
 //! for the interior point), which pays off where the whole KKT systems fill in almost
@@ -23,50 +23,14 @@
 use crate::clarabel_qp::{solve_csc, solve_csc_active, CscSolution};
 use crate::condensed::{CondensedQp, Condensing};
 use crate::error::{in_unit_interval, non_negative, positive};
-use crate::nlp::NlpDims;
+use crate::line_search::{Ask, Backtracking, MeritSlope, Shrink, Trial};
+use crate::nlp::{BlockHessian, Gradient, NlpDims, SparseJacobian};
 use crate::sparse::{add_transpose_times, CscPattern};
 use crate::sqp::{Iteration, KktResiduals, Observer, SqpResult, SqpStatus};
 use crate::SolverError;
 use clarabel::algebra::CscMatrix;
 use nalgebra::{DMatrix, SymmetricEigen};
 use serde::{Deserialize, Serialize};
-
-/// `min f(x)` subject to `c_eq(x) = 0`, `c_in(x) >= 0`, `lb <= x <= ub`, with a sparse
-/// Jacobian and an element-block Lagrangian Hessian.
-pub trait SparseNlp {
-    /// Problem sizes.
-    fn dims(&self) -> NlpDims;
-    /// Variable bounds (`-inf`/`inf` for none).
-    fn bounds(&self) -> (Vec<f64>, Vec<f64>);
-    /// Objective and all constraint values at `x`.
-    fn eval(&mut self, x: &[f64], c_eq: &mut [f64], c_in: &mut [f64]) -> Result<f64, SolverError>;
-    /// Objective gradient.
-    fn gradient(&mut self, x: &[f64], g: &mut [f64]) -> Result<(), SolverError>;
-    /// Structural nonzeros `(row, col)` of the constraint Jacobian: rows `0..m_eq` are the
-    /// equalities, rows `m_eq..m_eq + m_in` the inequalities. Duplicates are summed.
-    fn jacobian_structure(&self) -> Vec<(usize, usize)>;
-    /// Jacobian values in the order of [`SparseNlp::jacobian_structure`].
-    fn jacobian_values(&mut self, x: &[f64], values: &mut [f64]) -> Result<(), SolverError>;
-    /// Variable indices of each Hessian element block (no index twice in one block).
-    fn hessian_blocks(&self) -> Vec<Vec<usize>>;
-    /// The element blocks of the Lagrangian Hessian
-    /// `sigma grad^2 f - sum y_eq grad^2 c_eq - sum y_in grad^2 c_in`, each dense and
-    /// row-major, concatenated in the order of [`SparseNlp::hessian_blocks`].
-    fn hessian_values(
-        &mut self,
-        x: &[f64],
-        sigma: f64,
-        y_eq: &[f64],
-        y_in: &[f64],
-        values: &mut [f64],
-    ) -> Result<(), SolverError>;
-    /// Variables fixed by as many equality rows (the states of a transcription and its
-    /// collocation rows): the SQP then condenses each QP onto the other variables
-    /// ([`CondensedQp`](crate::CondensedQp)). `None` (the default): no condensing.
-    fn condensing(&self) -> Option<Condensing> {
-        None
-    }
-}
 
 /// Multipliers above this (relative to `1 + max`) mark a QP row active for the next QP.
 const ACTIVE_MULTIPLIER: f64 = 1e-7;
@@ -102,7 +66,7 @@ pub struct SparseSqpSettings {
     pub acceptable_tol: f64,
     /// Acceptable stop: largest constraint violation.
     pub acceptable_feas_tol: f64,
-    /// Condense the QPs when the problem declares [`SparseNlp::condensing`].
+    /// Condense the QPs when the solver is given a [`Condensing`] ([`SparseSqp::condensing`]).
     #[serde(default = "condense_default")]
     pub condense: bool,
 }
@@ -186,6 +150,8 @@ impl SparseSqpSettings {
 pub struct SparseSqp {
     /// Settings.
     pub settings: SparseSqpSettings,
+    /// The problem's dependent variables, to condense the QPs on.
+    condensing: Option<Condensing>,
 }
 
 /// The QP data that stay fixed over a solve: patterns and bound rows.
@@ -208,7 +174,10 @@ struct Structure {
 }
 
 impl Structure {
-    fn new<P: SparseNlp>(p: &P, condense: bool) -> Result<Self, SolverError> {
+    fn new<P: SparseJacobian + BlockHessian>(
+        p: &P,
+        condensing: Option<&Condensing>,
+    ) -> Result<Self, SolverError> {
         let dims = p.dims();
         let (n, m) = (dims.n, dims.m_eq + dims.m_in);
         let (lb, ub) = p.bounds();
@@ -274,7 +243,7 @@ impl Structure {
             a_entries.push((m + k, i));
         }
         let a = CscPattern::new(m + bound_rows.len(), n, &a_entries);
-        let condensing = if condense { p.condensing() } else { None };
+        let condensing = condensing.cloned();
         if let Some(c) = &condensing {
             c.validate(n, dims.m_eq)?;
         }
@@ -348,7 +317,7 @@ impl Point {
     }
 }
 
-fn evaluate<P: SparseNlp>(p: &mut P, x: Vec<f64>, d: NlpDims) -> Result<Point, SolverError> {
+fn evaluate<P: SparseJacobian>(p: &mut P, x: Vec<f64>, d: NlpDims) -> Result<Point, SolverError> {
     let mut c_eq = vec![0.0; d.m_eq];
     let mut c_in = vec![0.0; d.m_in];
     let f = p.eval(&x, &mut c_eq, &mut c_in)?;
@@ -361,12 +330,22 @@ fn evaluate<P: SparseNlp>(p: &mut P, x: Vec<f64>, d: NlpDims) -> Result<Point, S
 impl SparseSqp {
     /// A solver with the given settings.
     pub fn new(settings: SparseSqpSettings) -> Self {
-        Self { settings }
+        Self {
+            settings,
+            condensing: None,
+        }
+    }
+
+    /// Declare the problem's dependent variables and the equality rows that fix them: with
+    /// [`SparseSqpSettings::condense`] the QPs are condensed onto the other variables.
+    pub fn condensing(mut self, condensing: Condensing) -> Self {
+        self.condensing = Some(condensing);
+        self
     }
 
     /// Solve from `x0` (projected on the bounds). Never panics on bad problems: failures
     /// come back as a status with the best iterate seen.
-    pub fn solve<P: SparseNlp>(
+    pub fn solve<P: Gradient + SparseJacobian + BlockHessian>(
         &self,
         p: &mut P,
         x0: &[f64],
@@ -377,7 +356,7 @@ impl SparseSqp {
 
     /// Solve from `x0` with initial constraint multipliers `y0` (`[y_eq, y_in]`), so the
     /// first QP already has a Lagrangian Hessian (a warm start from a related solve).
-    pub fn solve_from<P: SparseNlp>(
+    pub fn solve_from<P: Gradient + SparseJacobian + BlockHessian>(
         &self,
         p: &mut P,
         x0: &[f64],
@@ -388,7 +367,8 @@ impl SparseSqp {
         if let Err(e) = s.validate() {
             return failed(x0, SqpStatus::EvaluationError(e.to_string()));
         }
-        let structure = match Structure::new(p, s.condense) {
+        let condensing = self.condensing.as_ref().filter(|_| s.condense);
+        let structure = match Structure::new(p, condensing) {
             Ok(v) => v,
             Err(e) => return failed(x0, SqpStatus::EvaluationError(e.to_string())),
         };
@@ -688,49 +668,50 @@ impl SparseSqp {
             }
             let phi0 = pt.f + mu * pt.viol1();
             let dphi = gd - mu * pt.viol1();
-            let mut alpha = 1.0;
-            let mut accepted: Option<Point> = None;
-            for bt in 0..s.max_backtracks {
-                let xt: Vec<f64> = (0..n)
-                    .map(|i| (pt.x[i] + alpha * dvec[i]).clamp(structure.lb[i], structure.ub[i]))
-                    .collect();
-                evaluations += 1;
-                if let Ok(trial) = evaluate(p, xt, d) {
-                    let phi = trial.f + mu * trial.viol1();
-                    if phi <= phi0 + s.armijo * alpha * dphi.min(0.0) {
-                        accepted = Some(trial);
-                        break;
-                    }
-                    if bt == 0 && s.second_order_correction && m > 0 {
-                        // correction: same QP, constraints linearised with c(x + d) - J d
-                        let mut jd = vec![0.0; m];
-                        crate::sparse::add_times(&jmat, &dvec, &mut jd);
-                        let shifted = Point {
-                            x: pt.x.clone(),
-                            f: pt.f,
-                            c_eq: trial.c_eq.clone(),
-                            c_in: trial.c_in.clone(),
-                        };
-                        let b = rhs(&shifted, Some(&jd));
-                        if let Ok(soc) = qp.solve(&g, &amat, &b, me, s.qp_max_iter) {
-                            let xs: Vec<f64> = (0..n)
-                                .map(|i| {
-                                    (pt.x[i] + soc.x[i]).clamp(structure.lb[i], structure.ub[i])
-                                })
-                                .collect();
-                            evaluations += 1;
-                            if let Ok(ts) = evaluate(p, xs, d) {
-                                let phis = ts.f + mu * ts.viol1();
-                                if phis <= phi0 + s.armijo * dphi.min(0.0) {
-                                    accepted = Some(ts);
-                                    break;
-                                }
-                            }
-                        }
-                    }
+            let backtracking = Backtracking {
+                armijo: s.armijo,
+                max_trials: s.max_backtracks,
+                shrink: Shrink::Halve,
+                on_failure: 0.5,
+            };
+            let slope = MeritSlope {
+                phi0,
+                phi_ref: phi0,
+                dd: dphi,
+            };
+            let merit = |t: Point| {
+                let phi = t.f + mu * t.viol1();
+                Trial { point: t, phi }
+            };
+            let clamped = |step: &[f64]| -> Vec<f64> {
+                (0..n)
+                    .map(|i| (pt.x[i] + step[i]).clamp(structure.lb[i], structure.ub[i]))
+                    .collect()
+            };
+            let points = |ask: Ask<'_, Point>| match ask {
+                Ask::Step(alpha) => {
+                    let step: Vec<f64> = dvec.iter().map(|v| alpha * v).collect();
+                    evaluations += 1;
+                    evaluate(p, clamped(&step), d).ok().map(merit)
                 }
-                alpha *= 0.5;
-            }
+                Ask::Correction(_) if !(s.second_order_correction && m > 0) => None,
+                Ask::Correction(full) => {
+                    // the same QP, constraints linearised with c(x + d) - J d
+                    let mut jd = vec![0.0; m];
+                    crate::sparse::add_times(&jmat, &dvec, &mut jd);
+                    let shifted = Point {
+                        x: pt.x.clone(),
+                        f: pt.f,
+                        c_eq: full.c_eq.clone(),
+                        c_in: full.c_in.clone(),
+                    };
+                    let b = rhs(&shifted, Some(&jd));
+                    let soc = qp.solve(&g, &amat, &b, me, s.qp_max_iter).ok()?;
+                    evaluations += 1;
+                    evaluate(p, clamped(&soc.x), d).ok().map(merit)
+                }
+            };
+            let (accepted, alpha) = backtracking.search(&slope, points);
             if let Some(o) = observer.as_deref_mut() {
                 o.observe(&Iteration {
                     k,
@@ -902,10 +883,11 @@ fn failed(x0: &[f64], status: SqpStatus) -> SqpResult {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::nlp::Nlp;
 
     /// Hock-Schittkowski 71 in sparse form (one dense Hessian block).
     struct Hs71;
-    impl SparseNlp for Hs71 {
+    impl Nlp for Hs71 {
         fn dims(&self) -> NlpDims {
             NlpDims {
                 n: 4,
@@ -921,6 +903,9 @@ mod tests {
             ci[0] = x[0] * x[1] * x[2] * x[3] - 25.0;
             Ok(x[0] * x[3] * (x[0] + x[1] + x[2]) + x[2])
         }
+    }
+
+    impl Gradient for Hs71 {
         fn gradient(&mut self, x: &[f64], g: &mut [f64]) -> Result<(), SolverError> {
             g[0] = x[3] * (2.0 * x[0] + x[1] + x[2]);
             g[1] = x[0] * x[3];
@@ -928,6 +913,9 @@ mod tests {
             g[3] = x[0] * (x[0] + x[1] + x[2]);
             Ok(())
         }
+    }
+
+    impl SparseJacobian for Hs71 {
         fn jacobian_structure(&self) -> Vec<(usize, usize)> {
             (0..2).flat_map(|r| (0..4).map(move |c| (r, c))).collect()
         }
@@ -938,6 +926,9 @@ mod tests {
             }
             Ok(())
         }
+    }
+
+    impl BlockHessian for Hs71 {
         fn hessian_blocks(&self) -> Vec<Vec<usize>> {
             vec![vec![0, 1, 2, 3]]
         }
@@ -983,7 +974,7 @@ mod tests {
 
     /// `x0 + x1 = 1` and `x0 + x1 = 3`: the linearisation is inconsistent.
     struct Inconsistent;
-    impl SparseNlp for Inconsistent {
+    impl Nlp for Inconsistent {
         fn dims(&self) -> NlpDims {
             NlpDims {
                 n: 2,
@@ -999,11 +990,17 @@ mod tests {
             ce[1] = x[0] + x[1] - 3.0;
             Ok(x[0] * x[0] + x[1] * x[1])
         }
+    }
+
+    impl Gradient for Inconsistent {
         fn gradient(&mut self, x: &[f64], g: &mut [f64]) -> Result<(), SolverError> {
             g[0] = 2.0 * x[0];
             g[1] = 2.0 * x[1];
             Ok(())
         }
+    }
+
+    impl SparseJacobian for Inconsistent {
         fn jacobian_structure(&self) -> Vec<(usize, usize)> {
             vec![(0, 0), (0, 1), (1, 0), (1, 1)]
         }
@@ -1011,6 +1008,9 @@ mod tests {
             v.iter_mut().for_each(|x| *x = 1.0);
             Ok(())
         }
+    }
+
+    impl BlockHessian for Inconsistent {
         fn hessian_blocks(&self) -> Vec<Vec<usize>> {
             vec![vec![0], vec![1]]
         }
@@ -1041,7 +1041,7 @@ mod tests {
     #[test]
     fn bad_structure_is_an_error_status() {
         struct Bad;
-        impl SparseNlp for Bad {
+        impl Nlp for Bad {
             fn dims(&self) -> NlpDims {
                 NlpDims {
                     n: 1,
@@ -1061,16 +1061,25 @@ mod tests {
                 c[0] = 0.0;
                 Ok(0.0)
             }
+        }
+
+        impl Gradient for Bad {
             fn gradient(&mut self, _: &[f64], g: &mut [f64]) -> Result<(), SolverError> {
                 g[0] = 0.0;
                 Ok(())
             }
+        }
+
+        impl SparseJacobian for Bad {
             fn jacobian_structure(&self) -> Vec<(usize, usize)> {
                 vec![(3, 0)]
             }
             fn jacobian_values(&mut self, _: &[f64], _: &mut [f64]) -> Result<(), SolverError> {
                 Ok(())
             }
+        }
+
+        impl BlockHessian for Bad {
             fn hessian_blocks(&self) -> Vec<Vec<usize>> {
                 vec![]
             }

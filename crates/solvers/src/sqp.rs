@@ -1,8 +1,10 @@
-//! A line-search SQP method for [`Nlp`]s with few variables and many inequalities.
+//! A line-search SQP method for problems with few variables and many inequalities.
 //!
 //! Each iteration solves the QP `min 1/2 d'Bd + g'd` s.t. `J_eq d + c_eq = 0`,
-//! `J_W d + c_W >= 0` (working set `W`), `lb <= x + d <= ub`, with `B` a Powell-damped BFGS
-//! approximation of the Lagrangian Hessian; an inconsistent QP is replaced by its elastic
+//! `J_W d + c_W >= 0` (working set `W`: every row, or those of [`crate::Screening`]),
+//! `lb <= x + d <= ub`, with `B` a Powell-damped BFGS approximation of the Lagrangian
+//! Hessian (or the exact one of [`crate::LagrangianHessian`], made positive definite, when
+//! the [`SqpProblem`] declares it); an inconsistent QP is replaced by its elastic
 //! form (SLSQP's: constraints relaxed by `(1 - xi)`, `xi in [0, 1]` penalised). The step
 //! is accepted by backtracking on the l1 merit function
 //! `phi = f + mu (sum |c_eq| + sum max(0, -c_in))` over **all** inequality rows, so a
@@ -10,8 +12,10 @@
 use crate::clarabel_qp::ClarabelQp;
 use crate::error::{in_unit_interval, non_negative, positive};
 use crate::goldfarb_idnani::GoldfarbIdnani;
-use crate::nlp::Nlp;
+use crate::line_search::{Ask, Backtracking, MeritSlope, Shrink, Trial};
+use crate::nlp::{Gradient, Jacobian, Nlp};
 use crate::qp::{DenseQp, QpSolver};
+use crate::sqp_problem::SqpProblem;
 use crate::SolverError;
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
@@ -130,15 +134,6 @@ pub struct SqpResult {
     pub last: Vec<f64>,
 }
 
-/// Where the QP Hessian comes from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub enum HessianApproximation {
-    /// Powell-damped BFGS on the Lagrangian gradient (the default).
-    Bfgs,
-    /// [`Nlp::lagrangian_hessian`] when the problem provides it (BFGS otherwise).
-    Exact,
-}
-
 /// Accepted step lengths below this count as short for [`SqpStatus::Stalled`].
 const STALL_ALPHA: f64 = 0.01;
 
@@ -157,8 +152,6 @@ pub struct SqpSettings {
     pub max_backtracks: usize,
     /// Penalty of the elastic variable.
     pub elastic_penalty: f64,
-    /// QP Hessian.
-    pub hessian: HessianApproximation,
     /// Stop as [`SqpStatus::Stalled`] after this many consecutive short steps with the
     /// objective stagnant (0: never).
     #[serde(default)]
@@ -182,7 +175,6 @@ impl Default for SqpSettings {
             armijo: 1e-4,
             max_backtracks: 30,
             elastic_penalty: 1e4,
-            hessian: HessianApproximation::Bfgs,
             stall_window: 0,
             stall_change: 0.0,
             nonmonotone: 0,
@@ -210,11 +202,6 @@ impl SqpSettings {
     /// Set the optimality tolerance.
     pub fn tol(mut self, v: f64) -> Self {
         self.tol = v;
-        self
-    }
-    /// Set the QP Hessian source.
-    pub fn hessian(mut self, v: HessianApproximation) -> Self {
-        self.hessian = v;
         self
     }
     /// Set the feasibility tolerance.
@@ -400,9 +387,6 @@ pub struct SqpState {
     f_before_short: f64,
     /// (f, violation) of the last accepted iterates, for the non-monotone reference
     history: VecDeque<(f64, f64)>,
-    /// the structure of a sparse Jacobian, if the problem gives one
-    sparse: Option<Vec<(usize, usize)>>,
-    jac_values: Vec<f64>,
     /// iterations a row violated at a rejected full step stays in the working set
     sticky: Vec<usize>,
     /// (variable, sign) of every finite bound, as QP rows
@@ -468,11 +452,6 @@ impl SqpState {
             last,
         }
     }
-
-    /// `x` projected onto the variable bounds.
-    fn clamp(&self, x: &DVector<f64>) -> DVector<f64> {
-        clamp_to(&self.lb, &self.ub, x)
-    }
 }
 
 fn clamp_to(lb: &[f64], ub: &[f64], x: &DVector<f64>) -> DVector<f64> {
@@ -505,36 +484,32 @@ impl<Q: QpSolver> Sqp<Q> {
         Self { settings, qp }
     }
 
-    /// Minimise `prob` from `x0` (projected onto the bounds).
-    pub fn solve<P: Nlp>(
-        &mut self,
-        prob: &mut P,
-        x0: &[f64],
-        observer: Option<&mut dyn Observer>,
-    ) -> SqpResult {
-        self.solve_from(prob, x0, None, observer)
+    /// Minimise `prob` from `x0` (projected onto the bounds), linearising every inequality
+    /// row, with BFGS from the identity.
+    pub fn solve<P: Gradient + Jacobian>(&mut self, prob: &mut P, x0: &[f64]) -> SqpResult {
+        self.solve_with(SqpProblem::new(prob), x0, None)
     }
 
-    /// Like [`Sqp::solve`], starting the quasi-Newton model from `hessian` (row-major
-    /// `n x n`, e.g. [`SqpResult::hessian`] of a related problem) instead of the identity.
-    pub fn solve_from<P: Nlp>(
+    /// Minimise the problem with the capabilities `prob` declares (screening, exact
+    /// Hessian) from `x0`, the quasi-Newton model started from `hessian` (row-major
+    /// `n x n`, e.g. [`SqpResult::hessian`] of a related problem) or the identity.
+    ///
+    /// To watch the iterations, run the SQP under argmin's `Executor` with its observers
+    /// ([`crate::argmin_sqp`]), or drive [`Sqp::init`] and [`Sqp::next_iter`] and read
+    /// [`SqpState::take_iteration`].
+    pub fn solve_with<P: Gradient + Jacobian>(
         &mut self,
-        prob: &mut P,
+        mut prob: SqpProblem<'_, P>,
         x0: &[f64],
         hessian: Option<&[f64]>,
-        mut observer: Option<&mut dyn Observer>,
     ) -> SqpResult {
-        let mut state = match self.init(prob, x0, hessian) {
+        let mut state = match self.init(&mut prob, x0, hessian) {
             Ok(state) => state,
             Err(failed) => return *failed,
         };
         let mut status = SqpStatus::MaxIterations;
         while state.iterations < self.settings.max_iter {
-            let end = self.next_iter(prob, &mut state);
-            if let (Some(obs), Some(it)) = (observer.as_deref_mut(), state.take_iteration()) {
-                obs.observe(&it);
-            }
-            if let Some(end) = end {
+            if let Some(end) = self.next_iter(&mut prob, &mut state) {
                 status = end;
                 break;
             }
@@ -546,15 +521,15 @@ impl<Q: QpSolver> Sqp<Q> {
     /// from `hessian` (row-major `n x n`) or the identity. A start of the wrong size, not
     /// finite, or where the problem cannot be evaluated, and settings that fail
     /// [`SqpSettings::validate`], are returned as a finished result.
-    pub fn init<P: Nlp>(
+    pub fn init<P: Gradient + Jacobian>(
         &self,
-        prob: &mut P,
+        prob: &mut SqpProblem<'_, P>,
         x0: &[f64],
         hessian: Option<&[f64]>,
     ) -> Result<SqpState, Box<SqpResult>> {
-        let dims = prob.dims();
+        let dims = prob.inner().dims();
         let (n, m_eq, m_in) = (dims.n, dims.m_eq, dims.m_in);
-        let (lb, ub) = prob.bounds();
+        let (lb, ub) = prob.inner().bounds();
         if let Err(e) = self.settings.validate() {
             let status = SqpStatus::EvaluationError(e.to_string());
             return Err(failed_start(status, x0, m_eq, m_in));
@@ -578,7 +553,7 @@ impl<Q: QpSolver> Sqp<Q> {
             ));
         }
         let x = clamp_to(&lb, &ub, &DVector::from_column_slice(x0));
-        let cur = evaluate(prob, &x, m_eq, m_in)
+        let cur = evaluate(prob.inner(), &x, m_eq, m_in)
             .map_err(|e| failed_start(SqpStatus::EvaluationError(e.to_string()), x0, m_eq, m_in))?;
         let b = match hessian {
             Some(h) if h.len() == n * n && h.iter().all(|v| v.is_finite()) => {
@@ -586,10 +561,6 @@ impl<Q: QpSolver> Sqp<Q> {
             }
             _ => DMatrix::<f64>::identity(n, n),
         };
-        let sparse = prob
-            .jacobian_structure()
-            .filter(|st| st.iter().all(|&(r, c)| r < m_eq + m_in && c < n));
-        let jac_values = vec![0.0; sparse.as_ref().map_or(0, |s| s.len())];
         let mut bound_rows = Vec::new();
         for i in 0..n {
             if lb[i].is_finite() {
@@ -622,8 +593,6 @@ impl<Q: QpSolver> Sqp<Q> {
             short_steps: 0,
             f_before_short: f64::INFINITY,
             history: VecDeque::new(),
-            sparse,
-            jac_values,
             sticky: vec![0; m_in],
             bound_rows,
             bound_active,
@@ -635,7 +604,11 @@ impl<Q: QpSolver> Sqp<Q> {
     /// test the KKT conditions, and take a step accepted by the merit function (with a
     /// second-order correction). `Some(status)` when the solve has ended; the iteration
     /// limit is the caller's.
-    pub fn next_iter<P: Nlp>(&mut self, prob: &mut P, st: &mut SqpState) -> Option<SqpStatus> {
+    pub fn next_iter<P: Gradient + Jacobian>(
+        &mut self,
+        prob: &mut SqpProblem<'_, P>,
+        st: &mut SqpState,
+    ) -> Option<SqpStatus> {
         let s = &self.settings;
         let (n, m_eq, m_in) = (st.n, st.m_eq, st.m_in);
         let k = st.iterations;
@@ -661,22 +634,9 @@ impl<Q: QpSolver> Sqp<Q> {
         let mw = work.len();
         let mut j_eq = DMatrix::zeros(m_eq, n);
         let mut j_w = DMatrix::zeros(mw, n);
-        let jac = match &st.sparse {
-            // a sparse Jacobian scattered into the dense blocks of the working set
-            Some(structure) => prob
-                .jacobian_values(st.x.as_slice(), &mut st.jac_values)
-                .map(|_| {
-                    for (&(r, c), &v) in structure.iter().zip(&st.jac_values) {
-                        if r < m_eq {
-                            j_eq[(r, c)] += v;
-                        } else if let Ok(k) = work.binary_search(&(r - m_eq)) {
-                            j_w[(k, c)] += v;
-                        }
-                    }
-                }),
-            None => prob.jacobian(st.x.as_slice(), &work, &mut j_eq, &mut j_w),
-        };
-        if let Err(e) = prob.gradient(st.x.as_slice(), st.g.as_mut_slice()).and(jac) {
+        let x = st.x.as_slice();
+        let jac = prob.inner().jacobian(x, &work, &mut j_eq, &mut j_w);
+        if let Err(e) = prob.inner().gradient(x, st.g.as_mut_slice()).and(jac) {
             return Some(SqpStatus::EvaluationError(e.to_string()));
         }
         st.jacobians += 1;
@@ -698,7 +658,8 @@ impl<Q: QpSolver> Sqp<Q> {
         let grad_l = g
             - j_eq.transpose() * DVector::from_column_slice(&st.y_eq)
             - j_w.transpose() * &y_w_prev;
-        if let (Some((xp, glp)), HessianApproximation::Bfgs) = (&st.prev, s.hessian) {
+        let exact = prob.has_exact_hessian();
+        if let (Some((xp, glp)), false) = (&st.prev, exact) {
             let sv = &st.x - xp;
             let yv = &grad_l - glp;
             let bs = &st.b * &sv;
@@ -722,11 +683,11 @@ impl<Q: QpSolver> Sqp<Q> {
                 }
             }
         }
-        // exact Lagrangian Hessian when asked for and provided, made positive definite
-        // by reflecting negative eigenvalues (|lambda|) and flooring small ones
-        if s.hessian == HessianApproximation::Exact {
+        // the exact Lagrangian Hessian when declared, made positive definite by reflecting
+        // negative eigenvalues (|lambda|) and flooring small ones
+        if exact {
             let mut h = DMatrix::zeros(n, n);
-            match prob.lagrangian_hessian(st.x.as_slice(), 1.0, &st.y_eq, &st.y_in, &mut h) {
+            match prob.lagrangian_hessian(st.x.as_slice(), &st.y_eq, &st.y_in, &mut h) {
                 Ok(true) if h.iter().all(|v| v.is_finite()) => st.b = positive_definite(h, 1e-8),
                 Ok(_) => {}
                 Err(e) => return Some(SqpStatus::EvaluationError(e.to_string())),
@@ -929,58 +890,54 @@ impl<Q: QpSolver> Sqp<Q> {
         }
         // Lagrangian gradient at x with the new multipliers (for the next BFGS update)
         let grad_l_new = g - j_eq.transpose() * &sol.y_eq - j_w.transpose() * sol.y_in.rows(0, mw);
-        let mut alpha = 1.0;
-        let mut accepted = None;
-        for _ in 0..s.max_backtracks {
-            let xt = st.clamp(&(&st.x + &d * alpha));
-            st.evaluations += 1;
-            let Ok(pt) = evaluate(prob, &xt, m_eq, m_in) else {
-                alpha *= 0.1;
-                continue;
-            };
-            if alpha == 1.0 {
-                for (r, &in_work) in inw.iter().enumerate() {
-                    if pt.c_in[r] < 0.0 && !in_work {
-                        st.sticky[r] = STICKY_ITERATIONS;
+        let backtracking = Backtracking {
+            armijo: s.armijo,
+            max_trials: s.max_backtracks,
+            shrink: Shrink::Interpolate,
+            on_failure: 0.1,
+        };
+        let slope = MeritSlope { phi0, phi_ref, dd };
+        let merit = |pt: Point| {
+            let phi = pt.f + mu * violation(&pt).0;
+            Trial { point: pt, phi }
+        };
+        let (lb, ub) = (&st.lb, &st.ub);
+        let (x, sticky, evaluations) = (&st.x, &mut st.sticky, &mut st.evaluations);
+        let qp = &mut self.qp;
+        let points = |ask: Ask<'_, Point>| match ask {
+            Ask::Step(alpha) => {
+                let xt = clamp_to(lb, ub, &(x + &d * alpha));
+                *evaluations += 1;
+                let pt = evaluate(prob.inner(), &xt, m_eq, m_in).ok()?;
+                if alpha == 1.0 {
+                    // rows violated at the full step stay in the working set for a while
+                    for (r, &in_work) in inw.iter().enumerate() {
+                        if pt.c_in[r] < 0.0 && !in_work {
+                            sticky[r] = STICKY_ITERATIONS;
+                        }
                     }
                 }
+                Some(merit(pt))
             }
-            let (vt, _) = violation(&pt);
-            let phit = pt.f + mu * vt;
-            if phit <= phi_ref + s.armijo * alpha * dd.min(0.0) || (dd >= 0.0 && phit < phi0) {
-                accepted = Some(pt);
-                break;
-            }
-            if alpha == 1.0 && !elastic {
-                // second-order correction against the Maratos effect: re-solve the QP with
-                // the constraint values at x + d, c(x + d) - J d, and try x + d_soc
+            // second-order correction: re-solve the QP with the constraint values at x + d,
+            // c(x + d) - J d, and try x + d_soc
+            Ask::Correction(_) if elastic => None,
+            Ask::Correction(full) => {
                 let jd = &j_w * &d;
                 let rhs: Vec<f64> = work
                     .iter()
                     .enumerate()
-                    .map(|(i, &r)| -(pt.c_in[r] - jd[i]))
+                    .map(|(i, &r)| -(full.c_in[r] - jd[i]))
                     .collect();
                 let active: Vec<bool> = sol.y_in.as_slice().iter().map(|&y| y > 0.0).collect();
-                if let Ok(soc) = self.qp.solve_hinted(&build(false, Some(&rhs)), &active) {
-                    let xs = st.clamp(&(&st.x + soc.x.rows(0, n)));
-                    if let Ok(ps) = evaluate(prob, &xs, m_eq, m_in) {
-                        st.evaluations += 1;
-                        let (vs, _) = violation(&ps);
-                        if ps.f + mu * vs <= phi_ref + s.armijo * dd.min(0.0) {
-                            accepted = Some(ps);
-                            break;
-                        }
-                    }
-                }
+                let soc = qp.solve_hinted(&build(false, Some(&rhs)), &active).ok()?;
+                let xs = clamp_to(lb, ub, &(x + soc.x.rows(0, n)));
+                let ps = evaluate(prob.inner(), &xs, m_eq, m_in).ok()?;
+                *evaluations += 1;
+                Some(merit(ps))
             }
-            let denom = phit - phi0 - alpha * dd;
-            let anew = if denom > 0.0 {
-                -0.5 * alpha * alpha * dd / denom
-            } else {
-                0.5 * alpha
-            };
-            alpha = anew.clamp(0.1 * alpha, 0.5 * alpha);
-        }
+        };
+        let (accepted, alpha) = backtracking.search(&slope, points);
         let Some(pt) = accepted else {
             if st.b != identity {
                 st.b = identity;

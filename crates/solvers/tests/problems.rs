@@ -3,8 +3,8 @@
 use nalgebra::{DMatrix, DVector};
 use proptest::prelude::*;
 use solvers::{
-    ClarabelQp, DenseQp, GoldfarbIdnani, Nlp, NlpDims, QpSolver, SolverError, Sqp, SqpSettings,
-    SqpStatus,
+    ClarabelQp, DenseQp, GoldfarbIdnani, Gradient, Iteration, Jacobian, LagrangianHessian, Nlp,
+    NlpDims, QpSolver, SolverError, Sqp, SqpProblem, SqpResult, SqpSettings, SqpStatus,
 };
 
 type Obj = fn(&[f64]) -> f64;
@@ -34,10 +34,16 @@ impl Nlp for Fns {
         (self.c)(x, ce, ci);
         Ok((self.f)(x))
     }
+}
+
+impl Gradient for Fns {
     fn gradient(&mut self, x: &[f64], g: &mut [f64]) -> Result<(), SolverError> {
         (self.g)(x, g);
         Ok(())
     }
+}
+
+impl Jacobian for Fns {
     fn jacobian(
         &mut self,
         x: &[f64],
@@ -52,6 +58,31 @@ impl Nlp for Fns {
         }
         Ok(())
     }
+}
+
+/// The SQP driven step by step ([`Sqp::init`], [`Sqp::next_iter`]) with the log of every
+/// iteration that solved a QP.
+fn solve_logged<P: Gradient + Jacobian>(
+    sqp: &mut Sqp,
+    p: &mut P,
+    x0: &[f64],
+) -> (SqpResult, Vec<Iteration>) {
+    let mut problem = SqpProblem::new(p);
+    let mut state = match sqp.init(&mut problem, x0, None) {
+        Ok(state) => state,
+        Err(failed) => return (*failed, vec![]),
+    };
+    let mut log = Vec::new();
+    let mut status = SqpStatus::MaxIterations;
+    while state.iterations() < sqp.settings.max_iter {
+        let end = sqp.next_iter(&mut problem, &mut state);
+        log.extend(state.take_iteration());
+        if let Some(end) = end {
+            status = end;
+            break;
+        }
+    }
+    (state.into_result(status), log)
 }
 
 fn hs71() -> Fns {
@@ -88,13 +119,10 @@ fn hock_schittkowski_71() {
     for qp in ["gi", "clarabel"] {
         let mut p = hs71();
         let r = if qp == "gi" {
-            Sqp::new(SqpSettings::default()).solve(&mut p, &[1.0, 5.0, 5.0, 1.0], None)
+            Sqp::new(SqpSettings::default()).solve(&mut p, &[1.0, 5.0, 5.0, 1.0])
         } else {
-            Sqp::with_qp(SqpSettings::default().tol(1e-7), ClarabelQp::default()).solve(
-                &mut p,
-                &[1.0, 5.0, 5.0, 1.0],
-                None,
-            )
+            Sqp::with_qp(SqpSettings::default().tol(1e-7), ClarabelQp::default())
+                .solve(&mut p, &[1.0, 5.0, 5.0, 1.0])
         };
         assert!(r.status.is_converged(), "{qp}: {:?}", r.status);
         assert!((r.f - 17.014_017_3).abs() < 1e-6, "{qp}: f = {}", r.f);
@@ -136,7 +164,7 @@ fn hock_schittkowski_35() {
             ji[(0, 2)] = -2.0;
         },
     };
-    let r = Sqp::new(SqpSettings::default()).solve(&mut p, &[0.5, 0.5, 0.5], None);
+    let r = Sqp::new(SqpSettings::default()).solve(&mut p, &[0.5, 0.5, 0.5]);
     assert!(r.status.is_converged());
     assert!((r.f - 1.0 / 9.0).abs() < 1e-9);
     assert!(
@@ -173,7 +201,7 @@ fn infeasible_problem_is_reported() {
             ji[(1, 1)] = 1.0;
         },
     };
-    let r = Sqp::new(SqpSettings::default().max_iter(100)).solve(&mut p, &[0.0, 0.0], None);
+    let r = Sqp::new(SqpSettings::default().max_iter(100)).solve(&mut p, &[0.0, 0.0]);
     assert!(!r.status.is_converged(), "{:?}", r.status);
     assert!(matches!(
         r.status,
@@ -210,7 +238,7 @@ fn degenerate_dependent_active_constraints() {
             ji[(2, 1)] = 1.0;
         },
     };
-    let r = Sqp::new(SqpSettings::default()).solve(&mut p, &[3.0, 2.0], None);
+    let r = Sqp::new(SqpSettings::default()).solve(&mut p, &[3.0, 2.0]);
     assert!(r.status.is_converged(), "{:?}", r.status);
     assert!((r.x[0] - 1.0).abs() < 1e-8 && r.x[1].abs() < 1e-8);
 }
@@ -243,9 +271,7 @@ fn active_set_changes_along_the_path() {
             ji[(1, 1)] = -1.0;
         },
     };
-    let mut log = Vec::new();
-    let mut obs = |it: &solvers::Iteration| log.push(it.k);
-    let r = Sqp::new(SqpSettings::default()).solve(&mut p, &[0.0, 3.0], Some(&mut obs));
+    let (r, log) = solve_logged(&mut Sqp::new(SqpSettings::default()), &mut p, &[0.0, 3.0]);
     assert!(r.status.is_converged(), "{:?}", r.status);
     assert!(
         (r.x[0] - 1.0).abs() < 1e-7 && (r.x[1] - 1.0).abs() < 1e-7,
@@ -322,7 +348,7 @@ proptest! {
     }
 }
 
-/// HS71 with its exact Lagrangian Hessian and a sparse (triplet) Jacobian.
+/// HS71 with its exact Lagrangian Hessian.
 struct Hs71Exact(Fns);
 
 impl Nlp for Hs71Exact {
@@ -335,28 +361,27 @@ impl Nlp for Hs71Exact {
     fn eval(&mut self, x: &[f64], ce: &mut [f64], ci: &mut [f64]) -> Result<f64, SolverError> {
         self.0.eval(x, ce, ci)
     }
+}
+
+impl Gradient for Hs71Exact {
     fn gradient(&mut self, x: &[f64], g: &mut [f64]) -> Result<(), SolverError> {
         self.0.gradient(x, g)
     }
+}
+
+impl Jacobian for Hs71Exact {
     fn jacobian(
         &mut self,
-        _: &[f64],
-        _: &[usize],
-        _: &mut DMatrix<f64>,
-        _: &mut DMatrix<f64>,
+        x: &[f64],
+        rows: &[usize],
+        je: &mut DMatrix<f64>,
+        ji: &mut DMatrix<f64>,
     ) -> Result<(), SolverError> {
-        panic!("the SQP must use the sparse Jacobian when it is offered")
+        self.0.jacobian(x, rows, je, ji)
     }
-    fn jacobian_structure(&self) -> Option<Vec<(usize, usize)>> {
-        Some((0..2).flat_map(|r| (0..4).map(move |c| (r, c))).collect())
-    }
-    fn jacobian_values(&mut self, x: &[f64], v: &mut [f64]) -> Result<(), SolverError> {
-        for i in 0..4 {
-            v[i] = 2.0 * x[i];
-            v[4 + i] = (0..4).filter(|&k| k != i).map(|k| x[k]).product();
-        }
-        Ok(())
-    }
+}
+
+impl LagrangianHessian for Hs71Exact {
     fn lagrangian_hessian(
         &mut self,
         x: &[f64],
@@ -391,11 +416,10 @@ impl Nlp for Hs71Exact {
 }
 
 #[test]
-fn exact_hessian_and_sparse_jacobian() {
-    use solvers::HessianApproximation;
+fn exact_hessian() {
     let mut p = Hs71Exact(hs71());
-    let exact = Sqp::new(SqpSettings::default().hessian(HessianApproximation::Exact)).solve(
-        &mut p,
+    let exact = Sqp::new(SqpSettings::default()).solve_with(
+        SqpProblem::new(&mut p).exact_hessian(),
         &[1.0, 5.0, 5.0, 1.0],
         None,
     );
@@ -435,12 +459,12 @@ fn short_steps_with_a_stagnant_objective_stop_as_stalled() {
         stall_change: 1e-2,
         ..settings.clone()
     })
-    .solve(&mut problem(), &[1.0, 1.0], None);
+    .solve(&mut problem(), &[1.0, 1.0]);
     assert_eq!(stalled.status, SqpStatus::Stalled);
     assert!(stalled.iterations < 10, "{} iterations", stalled.iterations);
     assert!(stalled.f < 2.0, "no progress: f = {}", stalled.f);
     // without a stall window the same creep runs to the iteration limit
-    let creeping = Sqp::new(settings).solve(&mut problem(), &[1.0, 1.0], None);
+    let creeping = Sqp::new(settings).solve(&mut problem(), &[1.0, 1.0]);
     assert_eq!(creeping.status, SqpStatus::MaxIterations);
     assert!(creeping.f > 1.0, "f = {}", creeping.f);
 }
@@ -476,14 +500,14 @@ fn nonmonotone_line_search_reaches_the_same_solutions() {
             nonmonotone: window,
             ..SqpSettings::default()
         };
-        let r = Sqp::new(settings.clone()).solve(&mut hs71(), &[1.0, 5.0, 5.0, 1.0], None);
+        let r = Sqp::new(settings.clone()).solve(&mut hs71(), &[1.0, 5.0, 5.0, 1.0]);
         assert!(r.status.is_converged(), "window {window}: {:?}", r.status);
         assert!(
             (r.f - 17.014_017_3).abs() < 1e-6,
             "window {window}: f = {}",
             r.f
         );
-        let r = Sqp::new(settings).solve(&mut maratos(), &[0.8f64.cos(), 0.8f64.sin()], None);
+        let r = Sqp::new(settings).solve(&mut maratos(), &[0.8f64.cos(), 0.8f64.sin()]);
         assert!(r.status.is_converged(), "window {window}: {:?}", r.status);
         assert!(
             (r.x[0] - 1.0).abs() < 1e-7 && r.x[1].abs() < 1e-7,
@@ -519,9 +543,8 @@ fn hs71_under_argmin_executor_matches_the_direct_call() {
     }
 
     let x0 = [1.0, 5.0, 5.0, 1.0];
-    let mut direct_f = Vec::new();
-    let mut obs = |it: &solvers::Iteration| direct_f.push(it.f);
-    let direct = Sqp::new(SqpSettings::default()).solve(&mut hs71(), &x0, Some(&mut obs));
+    let (direct, logged) = solve_logged(&mut Sqp::new(SqpSettings::default()), &mut hs71(), &x0);
+    let direct_f: Vec<f64> = logged.iter().map(|it| it.f).collect();
     assert!(direct.status.is_converged(), "{:?}", direct.status);
 
     let log = Arc::new(Mutex::new(Vec::new()));
@@ -576,7 +599,7 @@ fn invalid_settings_name_the_field() {
     ] {
         let e = settings.validate().unwrap_err().to_string();
         assert!(e.contains(field), "{e}");
-        let r = Sqp::new(settings).solve(&mut hs71(), &[1.0, 5.0, 5.0, 1.0], None);
+        let r = Sqp::new(settings).solve(&mut hs71(), &[1.0, 5.0, 5.0, 1.0]);
         assert_eq!(r.evaluations, 0);
         match r.status {
             SqpStatus::EvaluationError(msg) => assert!(msg.contains(field), "{msg}"),

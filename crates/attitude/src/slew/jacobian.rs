@@ -254,7 +254,7 @@ mod tests {
     use flatness_core::SpeedLawKind;
     use nalgebra::DMatrix;
     use solvers::idvd::{HandWritten, IdvdNlp, Layout, MovingRow, Objective};
-    use solvers::Nlp;
+    use solvers::{Gradient, Jacobian, LagrangianHessian, Nlp};
 
     /// The layout of a slew with pins.
     fn layout_of(p: &SlewProblem, law: SpeedLawKind, pins: &[Pin]) -> Layout {

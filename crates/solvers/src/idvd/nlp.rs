@@ -5,7 +5,7 @@ use super::extremum::brent_min;
 use super::layout::Layout;
 use super::Objective;
 use crate::collocation::legendre_gauss;
-use crate::{Nlp, NlpDims, SolverError};
+use crate::{Gradient, Jacobian, LagrangianHessian, Nlp, NlpDims, Screening, SolverError};
 use flatness_core::problem::{FlatProblem, SlackJacobian};
 use flatness_core::{CoreError, Quadratic, Scalar, SpeedLaw};
 use nalgebra::{Const, DMatrix, U1};
@@ -802,7 +802,9 @@ impl<D: Derivatives> Nlp for IdvdNlp<'_, D> {
             }
         }
     }
+}
 
+impl<D: Derivatives> Gradient for IdvdNlp<'_, D> {
     fn gradient(&mut self, x: &[f64], g: &mut [f64]) -> Result<(), SolverError> {
         match self.objective {
             Objective::Time => {
@@ -815,7 +817,9 @@ impl<D: Derivatives> Nlp for IdvdNlp<'_, D> {
             }
         }
     }
+}
 
+impl<D: Derivatives> Jacobian for IdvdNlp<'_, D> {
     fn jacobian(
         &mut self,
         x: &[f64],
@@ -837,7 +841,9 @@ impl<D: Derivatives> Nlp for IdvdNlp<'_, D> {
             self.jacobian_n::<N>(x, rows, j_in, &taus)
         )
     }
+}
 
+impl<D: Derivatives> LagrangianHessian for IdvdNlp<'_, D> {
     fn lagrangian_hessian(
         &mut self,
         x: &[f64],
@@ -850,7 +856,9 @@ impl<D: Derivatives> Nlp for IdvdNlp<'_, D> {
         let taus = self.moving_taus(x)?;
         dispatch!(n_dual, self.hessian_n::<N>(x, sigma, y_eq, y_in, h, &taus))
     }
+}
 
+impl<D: Derivatives> Screening for IdvdNlp<'_, D> {
     /// Semi-infinite screening: for each series the discrete local minima of the slack
     /// below the screening threshold and their neighbours, plus all law rows.
     fn working_set(&self, _x: &[f64], c_in: &[f64]) -> Vec<usize> {

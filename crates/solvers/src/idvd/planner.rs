@@ -6,7 +6,7 @@ use super::nlp::{DecisionCurves, Derivatives, Duals, HandWritten, IdvdNlp, Movin
 use super::parallel::{par_map, pipelined};
 use super::starts::starts;
 use super::{Feasibility, Objective, Plan, PlanError, PlanSettings, QpBackend};
-use crate::{ClarabelQp, HessianApproximation, Scaled, Sqp, SqpSettings, SqpStatus};
+use crate::{ClarabelQp, Scaled, Sqp, SqpProblem, SqpSettings, SqpStatus};
 use flatness_core::problem::{FlatProblem, SlackJacobian};
 use flatness_core::trajectory::linspace;
 use flatness_core::SpeedLaw;
@@ -76,7 +76,8 @@ struct Context<'a, D: Derivatives> {
 }
 
 impl<D: Derivatives> Context<'_, D> {
-    /// One SQP solve on the grid `taus` with the moving rows `rows`.
+    /// One SQP solve on the grid `taus` with the moving rows `rows`, screened, with the
+    /// exact Lagrangian Hessian when `exact` (BFGS otherwise).
     fn run(
         &self,
         taus: &[f64],
@@ -84,6 +85,7 @@ impl<D: Derivatives> Context<'_, D> {
         x0: &[f64],
         hessian: Option<&[f64]>,
         settings: &SqpSettings,
+        exact: bool,
     ) -> StartSolve {
         let mut nlp = IdvdNlp::new(self.d, self.layout, self.objective, taus.to_vec())
             .with_moving_rows(rows.to_vec());
@@ -92,12 +94,20 @@ impl<D: Derivatives> Context<'_, D> {
             scale: self.scale.clone(),
         };
         let z0 = scaled.rescale(x0);
-        let r = match self.qp {
-            QpBackend::GoldfarbIdnani => {
-                Sqp::new(settings.clone()).solve_from(&mut scaled, &z0, hessian, None)
+        let r = {
+            let problem = SqpProblem::new(&mut scaled).screened();
+            let problem = if exact {
+                problem.exact_hessian()
+            } else {
+                problem
+            };
+            match self.qp {
+                QpBackend::GoldfarbIdnani => {
+                    Sqp::new(settings.clone()).solve_with(problem, &z0, hessian)
+                }
+                QpBackend::Clarabel => Sqp::with_qp(settings.clone(), ClarabelQp::default())
+                    .solve_with(problem, &z0, hessian),
             }
-            QpBackend::Clarabel => Sqp::with_qp(settings.clone(), ClarabelQp::default())
-                .solve_from(&mut scaled, &z0, hessian, None),
         };
         StartSolve {
             status: r.status,
@@ -263,14 +273,7 @@ fn run<D: Derivatives>(d: &D, s: &PlanSettings) -> Result<Plan, PlanError> {
     // stage 1: every start for a few SQP iterations; stage 2: the most promising ones to
     // convergence (all of them when `explore_iterations == 0`)
     let mut iterations = 0;
-    let polish_sqp = SqpSettings {
-        hessian: if s.exact_hessian {
-            HessianApproximation::Exact
-        } else {
-            HessianApproximation::Bfgs
-        },
-        ..s.sqp.clone()
-    };
+    let polish_sqp = s.sqp.clone();
     let explore = SqpSettings {
         max_iter: if s.explore_iterations == 0 {
             s.sqp.max_iter
@@ -306,7 +309,7 @@ fn run<D: Derivatives>(d: &D, s: &PlanSettings) -> Result<Plan, PlanError> {
         taus.clone()
     };
     let threads = s.threads;
-    let explore_start = |x0: &[f64]| ctx.run(&coarse, &[], x0, None, &explore);
+    let explore_start = |x0: &[f64]| ctx.run(&coarse, &[], x0, None, &explore, false);
     // The starts to polish, with their explored runs. When every start is polished the
     // ranking is not needed: each is explored and polished in one task (`None` below),
     // without waiting for the other explorations.
@@ -333,7 +336,14 @@ fn run<D: Derivatives>(d: &D, s: &PlanSettings) -> Result<Plan, PlanError> {
         if run.status.is_converged() {
             return (*i, run.clone());
         }
-        let mut r = ctx.run(&coarse, &[], &run.last, Some(&run.hessian), &coarse_sqp);
+        let mut r = ctx.run(
+            &coarse,
+            &[],
+            &run.last,
+            Some(&run.hessian),
+            &coarse_sqp,
+            s.exact_hessian,
+        );
         r.iterations += run.iterations;
         (*i, r)
     };
@@ -342,7 +352,14 @@ fn run<D: Derivatives>(d: &D, s: &PlanSettings) -> Result<Plan, PlanError> {
     // per coarse KKT point
     let select = |done: &[(usize, &(usize, StartSolve))]| refine_set(done, &ctx.scale);
     let refine = |rows: &[MovingRow], (i, run): &(usize, StartSolve)| -> (usize, StartSolve) {
-        let r = ctx.run(&taus, rows, &run.x, Some(&run.hessian), &polish_sqp);
+        let r = ctx.run(
+            &taus,
+            rows,
+            &run.x,
+            Some(&run.hessian),
+            &polish_sqp,
+            s.exact_hessian,
+        );
         (*i, r)
     };
     // the dense grid, built on first use (in the paper's setting by the first fine solve's
@@ -424,7 +441,14 @@ fn run<D: Derivatives>(d: &D, s: &PlanSettings) -> Result<Plan, PlanError> {
             refinements += 1;
             checked = None;
             // warm start: the previous solution and its quasi-Newton Hessian
-            let mut next = ctx.run(&taus, &rows, &run.x.clone(), Some(&run.hessian), &s.sqp);
+            let mut next = ctx.run(
+                &taus,
+                &rows,
+                &run.x.clone(),
+                Some(&run.hessian),
+                &s.sqp,
+                false,
+            );
             iterations += next.iterations;
             if !next.status.is_converged() && !rows.is_empty() {
                 // A moving row is smooth only while its maximiser is unique; where the SQP
@@ -440,7 +464,14 @@ fn run<D: Derivatives>(d: &D, s: &PlanSettings) -> Result<Plan, PlanError> {
                 }
                 taus.sort_by(|a, b| a.total_cmp(b));
                 allow_rows = false;
-                next = ctx.run(&taus, &[], &run.x.clone(), Some(&run.hessian), &s.sqp);
+                next = ctx.run(
+                    &taus,
+                    &[],
+                    &run.x.clone(),
+                    Some(&run.hessian),
+                    &s.sqp,
+                    false,
+                );
                 iterations += next.iterations;
             }
             run = next;
