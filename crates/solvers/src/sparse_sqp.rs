@@ -363,424 +363,510 @@ impl SparseSqp {
         y0: Option<&[f64]>,
         mut observer: Option<&mut dyn Observer>,
     ) -> SqpResult {
-        let s = &self.settings;
-        if let Err(e) = s.validate() {
-            return failed(x0, SqpStatus::EvaluationError(e.to_string()));
-        }
-        let condensing = self.condensing.as_ref().filter(|_| s.condense);
-        let structure = match Structure::new(p, condensing) {
-            Ok(v) => v,
-            Err(e) => return failed(x0, SqpStatus::EvaluationError(e.to_string())),
+        let mut state = match self.init(p, x0, y0) {
+            Ok(state) => state,
+            Err(failed) => return *failed,
         };
+        let mut status = SqpStatus::MaxIterations;
+        while state.iterations < self.settings.max_iter {
+            let end = self.next_iter(p, &mut state);
+            if let (Some(o), Some(it)) = (observer.as_deref_mut(), state.take_iteration()) {
+                o.observe(&it);
+            }
+            if let Some(end) = end {
+                status = end;
+                break;
+            }
+        }
+        state.into_result(status)
+    }
+
+    /// The state at `x0` (projected on the bounds) with the multipliers `y0` (or zero).
+    /// Settings that fail [`SparseSqpSettings::validate`], a bad problem structure, a start
+    /// of the wrong size and a start where the problem cannot be evaluated are returned as
+    /// a finished result.
+    pub fn init<P: Gradient + SparseJacobian + BlockHessian>(
+        &self,
+        p: &mut P,
+        x0: &[f64],
+        y0: Option<&[f64]>,
+    ) -> Result<SparseSqpState, Box<SqpResult>> {
+        let s = &self.settings;
+        let fail = |e: String| Box::new(failed(x0, SqpStatus::EvaluationError(e)));
+        s.validate().map_err(|e| fail(e.to_string()))?;
+        let condensing = self.condensing.as_ref().filter(|_| s.condense);
+        let structure = Structure::new(p, condensing).map_err(|e| fail(e.to_string()))?;
         let d = structure.dims;
         if x0.len() != d.n {
-            return failed(
-                x0,
-                SqpStatus::EvaluationError(format!(
-                    "starting point has {} entries for {} variables",
-                    x0.len(),
-                    d.n
-                )),
-            );
+            return Err(fail(format!(
+                "starting point has {} entries for {} variables",
+                x0.len(),
+                d.n
+            )));
         }
-        let (n, me, mi) = (d.n, d.m_eq, d.m_in);
-        let m = me + mi;
+        let (n, m) = (d.n, d.m_eq + d.m_in);
         let jac_rows: Vec<usize> = p.jacobian_structure().iter().map(|e| e.0).collect();
         let x: Vec<f64> = (0..n)
             .map(|i| x0[i].clamp(structure.lb[i], structure.ub[i]))
             .collect();
-        let mut pt = match evaluate(p, x, d) {
-            Ok(v) => v,
-            Err(e) => return failed(x0, SqpStatus::EvaluationError(e.to_string())),
-        };
-        let mut evaluations = 1;
-        let mut jacobians = 0;
-        let mut y = match y0 {
+        let pt = evaluate(p, x, d).map_err(|e| fail(e.to_string()))?;
+        let y = match y0 {
             Some(v) if v.len() == m && v.iter().all(|x| x.is_finite()) => v.to_vec(),
             _ => vec![0.0; m],
         };
-        let mut rho = s.prox;
-        let mut zb = vec![0.0; structure.bound_rows.len()];
-        // inequality rows (constraints, then bounds) active at the last QP solution
-        let mut active: Option<Vec<usize>> = None;
-        let mut stalled = 0usize;
-        let mut history: Vec<f64> = Vec::new();
-        let mut mu = 1e-6f64;
-        let mut best = pt.clone();
-        let mut best_kkt = KktResiduals::default();
-        let mut kkt = KktResiduals::default();
-        let mut g = vec![0.0; n];
-        let mut jv = vec![0.0; structure.n_jac];
-        let mut hv = vec![0.0; structure.block_len()];
-        let better = |a: &Point, b: &Point, tol: f64| -> bool {
-            let (va, vb) = (a.viol_inf(), b.viol_inf());
-            if va <= tol && vb <= tol {
-                a.f < b.f
-            } else {
-                va < vb
-            }
-        };
-        let finish = |status: SqpStatus,
-                      pt: &Point,
-                      kkt: KktResiduals,
-                      y: &[f64],
-                      it: usize,
-                      ev: usize,
-                      jc: usize| SqpResult {
-            status,
-            x: pt.x.clone(),
-            f: pt.f,
-            kkt,
-            y_eq: y[..me].to_vec(),
-            y_in: y[me..].to_vec(),
-            iterations: it,
-            evaluations: ev,
-            jacobians: jc,
-            hessian: Vec::new(),
-            last: pt.x.clone(),
-        };
-        for k in 0..s.max_iter {
-            // derivatives at the iterate
-            let derivs = p
-                .gradient(&pt.x, &mut g)
-                .and_then(|_| p.jacobian_values(&pt.x, &mut jv))
-                .and_then(|_| p.hessian_values(&pt.x, 1.0, &y[..me], &y[me..], &mut hv));
-            jacobians += 1;
-            if let Err(e) = derivs {
-                return finish(
-                    SqpStatus::EvaluationError(e.to_string()),
-                    &best,
-                    best_kkt,
-                    &y,
-                    k,
-                    evaluations,
-                    jacobians,
-                );
-            }
-            if g.iter().chain(&jv).chain(&hv).any(|v| !v.is_finite()) {
-                return finish(
-                    SqpStatus::EvaluationError("non-finite derivatives".into()),
-                    &best,
-                    best_kkt,
-                    &y,
-                    k,
-                    evaluations,
-                    jacobians,
-                );
-            }
-            // converged with the last QP's multipliers? (saves the final QP solve)
-            if k > 0 {
-                let jmat = structure.jac.matrix(&jv);
-                let pre = residuals(&structure, &jmat, &g, &pt, &y, &zb);
-                if pre.feasibility <= s.feas_tol
-                    && pre.stationarity <= s.tol
-                    && pre.complementarity <= s.tol
-                {
-                    if let Some(o) = observer.as_deref_mut() {
-                        o.observe(&Iteration {
-                            k,
-                            f: pt.f,
-                            kkt: pre,
-                            alpha: 0.0,
-                            step: 0.0,
-                            working: 0,
-                            elastic: false,
-                        });
-                    }
-                    return finish(
-                        SqpStatus::Converged,
-                        &pt,
-                        pre,
-                        &y,
-                        k,
-                        evaluations,
-                        jacobians,
-                    );
-                }
-            }
-            let mut av = Vec::with_capacity(jv.len() + structure.bound_rows.len());
-            for (i, &v) in jv.iter().enumerate() {
-                av.push(if jac_rows[i] >= me { -v } else { v });
-            }
-            av.extend(structure.bound_rows.iter().map(|&(_, sg)| sg));
-            let amat = structure.a.matrix(&av);
-            let rhs = |pt: &Point, shift: Option<&[f64]>| -> Vec<f64> {
-                let mut b = Vec::with_capacity(amat.m);
-                b.extend(pt.c_eq.iter().map(|v| -v));
-                b.extend(pt.c_in.iter().copied());
-                if let Some(jd) = shift {
-                    for (i, bi) in b.iter_mut().enumerate() {
-                        // SOC: linearise at x with c(x + d) - J d
-                        *bi += if i < me { jd[i] } else { -jd[i] };
-                    }
-                }
-                for &(i, sg) in &structure.bound_rows {
-                    b.push(if sg > 0.0 {
-                        structure.ub[i] - pt.x[i]
-                    } else {
-                        pt.x[i] - structure.lb[i]
-                    });
-                }
-                b
-            };
-            // A QP the interior point cannot finish (nearly an LP when rho is tiny) is
-            // retried with a stronger proximal term.
-            let mut attempt = 0;
-            // the previous QP's active set first (one small equality QP once it settles)
-            let guessed = active.as_ref().filter(|_| structure.condensing.is_none());
-            let guessed = guessed.and_then(|act: &Vec<usize>| {
-                let hmat = structure.hessian(&hv, rho);
-                let b = rhs(&pt, None);
-                solve_csc_active(&hmat, &g, &amat, &b, me, act, ACTIVE_SET_TOL).map(|v| (hmat, v))
-            });
-            let (qp, sol) = if let Some((hmat, v)) = guessed {
-                (Qp::Full(hmat), v)
-            } else {
-                loop {
-                    let qp = Qp::new(&structure, structure.hessian(&hv, rho), &amat);
-                    match qp.solve(&g, &amat, &rhs(&pt, None), me, s.qp_max_iter) {
-                        Ok(v) => break (qp, v),
-                        Err(SolverError::QpInfeasible) => {
-                            return finish(
-                                SqpStatus::Infeasible,
-                                &best,
-                                best_kkt,
-                                &y,
-                                k,
-                                evaluations,
-                                jacobians,
-                            )
-                        }
-                        Err(e) => {
-                            attempt += 1;
-                            if attempt > 4 {
-                                return finish(
-                                    SqpStatus::QpFailure(e.to_string()),
-                                    &best,
-                                    best_kkt,
-                                    &y,
-                                    k,
-                                    evaluations,
-                                    jacobians,
-                                );
-                            }
-                            rho = (rho * 100.0).max(1e-4);
-                        }
-                    }
-                }
-            };
-            let ymax = sol.y_in.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-            active = Some(
-                (0..sol.y_in.len())
-                    .filter(|&r| sol.y_in[r] > ACTIVE_MULTIPLIER * (1.0 + ymax))
-                    .collect(),
+        Ok(SparseSqpState {
+            jac_rows,
+            best: pt.clone(),
+            pt,
+            evaluations: 1,
+            jacobians: 0,
+            y,
+            rho: s.prox,
+            zb: vec![0.0; structure.bound_rows.len()],
+            active: None,
+            stalled: 0,
+            history: Vec::new(),
+            mu: 1e-6,
+            best_kkt: KktResiduals::default(),
+            kkt: KktResiduals::default(),
+            g: vec![0.0; n],
+            jv: vec![0.0; structure.n_jac],
+            hv: vec![0.0; structure.block_len()],
+            structure,
+            iterations: 0,
+            feas_tol: s.feas_tol,
+            end: None,
+            last_iteration: None,
+        })
+    }
+
+    /// One SQP iteration: derivatives at the iterate, the QP (condensed, or first as an
+    /// equality QP on the last active set), the KKT and acceptable tests, and a step
+    /// accepted on the l1 merit function. `Some(status)` when the solve has ended; the
+    /// iteration limit is the caller's.
+    pub fn next_iter<P: Gradient + SparseJacobian + BlockHessian>(
+        &self,
+        p: &mut P,
+        st: &mut SparseSqpState,
+    ) -> Option<SqpStatus> {
+        let s = &self.settings;
+        let d = st.structure.dims;
+        let (n, me, mi) = (d.n, d.m_eq, d.m_in);
+        let m = me + mi;
+        let k = st.iterations;
+        st.iterations += 1;
+        // the result of a solve that ends here: point, residuals, multipliers, iterations
+        macro_rules! finish {
+            ($status:expr, $pt:expr, $kkt:expr, $y:expr, $it:expr $(,)?) => {{
+                st.end = Some(Finish {
+                    x: $pt.x.clone(),
+                    f: $pt.f,
+                    kkt: $kkt,
+                    y: $y.to_vec(),
+                    iterations: $it,
+                });
+                return Some($status);
+            }};
+        }
+        // derivatives at the iterate
+        let derivs = p
+            .gradient(&st.pt.x, &mut st.g)
+            .and_then(|_| p.jacobian_values(&st.pt.x, &mut st.jv))
+            .and_then(|_| p.hessian_values(&st.pt.x, 1.0, &st.y[..me], &st.y[me..], &mut st.hv));
+        st.jacobians += 1;
+        if let Err(e) = derivs {
+            finish!(
+                SqpStatus::EvaluationError(e.to_string()),
+                &st.best,
+                st.best_kkt,
+                &st.y,
+                k
             );
-            let dvec = sol.x;
-            let y_new = sol
-                .y_eq
-                .iter()
-                .chain(&sol.y_in[..mi])
-                .copied()
-                .collect::<Vec<_>>();
-            let z_new = sol.y_in[mi..].to_vec();
-            // KKT residuals at x with the QP multipliers
-            let jmat = structure.jac.matrix(&jv);
-            kkt = residuals(&structure, &jmat, &g, &pt, &y_new, &z_new);
-            let step = dvec.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-            let xnorm = pt.x.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-            if better(&pt, &best, s.feas_tol) || k == 0 {
-                best = pt.clone();
-                best_kkt = kkt;
-            }
-            let converged = kkt.feasibility <= s.feas_tol
-                && ((kkt.stationarity <= s.tol && kkt.complementarity <= s.tol)
-                    || step <= 1e-13 * (1.0 + xnorm));
-            // IPOPT's "acceptable" level: feasible to `acceptable_feas_tol`, nearly
-            // stationary, and the objective no longer moving (degenerate problems, e.g.
-            // singular arcs, converge only linearly); reported as its own status.
-            history.push(pt.f);
-            let window = s.acceptable_window;
-            let stagnant = window > 0
-                && history.len() > window
-                && (history[history.len() - 1 - window] - pt.f).abs()
-                    <= s.acceptable_change * (1.0 + pt.f.abs());
-            if !converged
-                && stagnant
-                && kkt.feasibility <= s.acceptable_feas_tol
-                && kkt.stationarity <= s.acceptable_tol
+        }
+        if st
+            .g
+            .iter()
+            .chain(&st.jv)
+            .chain(&st.hv)
+            .any(|v| !v.is_finite())
+        {
+            finish!(
+                SqpStatus::EvaluationError("non-finite derivatives".into()),
+                &st.best,
+                st.best_kkt,
+                &st.y,
+                k
+            );
+        }
+        // converged with the last QP's multipliers? (saves the final QP solve)
+        if k > 0 {
+            let jmat = st.structure.jac.matrix(&st.jv);
+            let pre = residuals(&st.structure, &jmat, &st.g, &st.pt, &st.y, &st.zb);
+            if pre.feasibility <= s.feas_tol
+                && pre.stationarity <= s.tol
+                && pre.complementarity <= s.tol
             {
-                return finish(
-                    SqpStatus::Acceptable,
-                    &pt,
-                    kkt,
-                    &y_new,
+                st.last_iteration = Some(Iteration {
                     k,
-                    evaluations,
-                    jacobians,
-                );
-            }
-            if converged {
-                if let Some(o) = observer.as_deref_mut() {
-                    o.observe(&Iteration {
-                        k,
-                        f: pt.f,
-                        kkt,
-                        alpha: 0.0,
-                        step,
-                        working: 0,
-                        elastic: false,
-                    });
-                }
-                return finish(
-                    SqpStatus::Converged,
-                    &pt,
-                    kkt,
-                    &y_new,
-                    k,
-                    evaluations,
-                    jacobians,
-                );
-            }
-            // penalty and directional derivative of the l1 merit function
-            // Nocedal & Wright (18.36): the smallest penalty for which d is a descent
-            // direction with margin, mu >= (g'd + d'Pd/2) / ((1 - 0.5) |c|_1); recomputed
-            // each iteration (not only increased) so early multiplier spikes do not
-            // freeze the steps.
-            let gd: f64 = g.iter().zip(&dvec).map(|(a, b)| a * b).sum();
-            let mut pd = vec![0.0; n];
-            let hmat = qp.hessian();
-            crate::sparse::add_times(hmat, &dvec, &mut pd);
-            // hmat stores the upper triangle: add the strictly lower part
-            let diag_free: f64 = (0..n)
-                .map(|j| {
-                    (hmat.colptr[j]..hmat.colptr[j + 1])
-                        .filter(|&k| hmat.rowval[k] != j)
-                        .map(|k| hmat.nzval[k] * dvec[hmat.rowval[k]] * dvec[j])
-                        .sum::<f64>()
-                })
-                .sum();
-            let dpd = pd.iter().zip(&dvec).map(|(a, b)| a * b).sum::<f64>() + diag_free;
-            let v1 = pt.viol1();
-            if v1 > 0.0 {
-                let need = (gd + 0.5 * dpd.max(0.0)) / (0.5 * v1);
-                mu = need.max(1e-6).max(if need > mu { need } else { 0.5 * mu });
-                mu = mu.max(need * 1.01);
-            }
-            let phi0 = pt.f + mu * pt.viol1();
-            let dphi = gd - mu * pt.viol1();
-            let backtracking = Backtracking {
-                armijo: s.armijo,
-                max_trials: s.max_backtracks,
-                shrink: Shrink::Halve,
-                on_failure: 0.5,
-            };
-            let slope = MeritSlope {
-                phi0,
-                phi_ref: phi0,
-                dd: dphi,
-            };
-            let merit = |t: Point| {
-                let phi = t.f + mu * t.viol1();
-                Trial { point: t, phi }
-            };
-            let clamped = |step: &[f64]| -> Vec<f64> {
-                (0..n)
-                    .map(|i| (pt.x[i] + step[i]).clamp(structure.lb[i], structure.ub[i]))
-                    .collect()
-            };
-            let points = |ask: Ask<'_, Point>| match ask {
-                Ask::Step(alpha) => {
-                    let step: Vec<f64> = dvec.iter().map(|v| alpha * v).collect();
-                    evaluations += 1;
-                    evaluate(p, clamped(&step), d).ok().map(merit)
-                }
-                Ask::Correction(_) if !(s.second_order_correction && m > 0) => None,
-                Ask::Correction(full) => {
-                    // the same QP, constraints linearised with c(x + d) - J d
-                    let mut jd = vec![0.0; m];
-                    crate::sparse::add_times(&jmat, &dvec, &mut jd);
-                    let shifted = Point {
-                        x: pt.x.clone(),
-                        f: pt.f,
-                        c_eq: full.c_eq.clone(),
-                        c_in: full.c_in.clone(),
-                    };
-                    let b = rhs(&shifted, Some(&jd));
-                    let soc = qp.solve(&g, &amat, &b, me, s.qp_max_iter).ok()?;
-                    evaluations += 1;
-                    evaluate(p, clamped(&soc.x), d).ok().map(merit)
-                }
-            };
-            let (accepted, alpha) = backtracking.search(&slope, points);
-            if let Some(o) = observer.as_deref_mut() {
-                o.observe(&Iteration {
-                    k,
-                    f: pt.f,
-                    kkt,
-                    alpha: if accepted.is_some() { alpha } else { 0.0 },
-                    step,
+                    f: st.pt.f,
+                    kkt: pre,
+                    alpha: 0.0,
+                    step: 0.0,
                     working: 0,
                     elastic: false,
                 });
+                finish!(SqpStatus::Converged, &st.pt, pre, &st.y, k);
             }
-            if accepted.is_some() && alpha >= 1e-3 {
-                stalled = 0;
-            } else {
-                stalled += 1;
-            }
-            if stalled > 10 {
-                return finish(
-                    SqpStatus::LineSearchFailure,
-                    &best,
-                    best_kkt,
-                    &y,
-                    k + 1,
-                    evaluations,
-                    jacobians,
-                );
-            }
-            match accepted {
-                Some(t) => {
-                    pt = t;
-                    y = y_new;
-                    zb = z_new;
-                    rho = if alpha >= 1.0 {
-                        (rho * 0.1).max(s.prox_min)
-                    } else if alpha < 0.25 {
-                        (rho * 10.0).min(1e8)
-                    } else {
-                        rho
-                    };
+        }
+        let mut av = Vec::with_capacity(st.jv.len() + st.structure.bound_rows.len());
+        for (i, &v) in st.jv.iter().enumerate() {
+            av.push(if st.jac_rows[i] >= me { -v } else { v });
+        }
+        av.extend(st.structure.bound_rows.iter().map(|&(_, sg)| sg));
+        let amat = st.structure.a.matrix(&av);
+        let rhs = |at: &Point, shift: Option<&[f64]>| -> Vec<f64> {
+            let mut b = Vec::with_capacity(amat.m);
+            b.extend(at.c_eq.iter().map(|v| -v));
+            b.extend(at.c_in.iter().copied());
+            if let Some(jd) = shift {
+                for (i, bi) in b.iter_mut().enumerate() {
+                    // SOC: linearise at x with c(x + d) - J d
+                    *bi += if i < me { jd[i] } else { -jd[i] };
                 }
-                None => {
-                    if rho >= 1e8 {
-                        return finish(
-                            SqpStatus::LineSearchFailure,
-                            &best,
-                            best_kkt,
-                            &y,
-                            k + 1,
-                            evaluations,
-                            jacobians,
-                        );
+            }
+            for &(i, sg) in &st.structure.bound_rows {
+                b.push(if sg > 0.0 {
+                    st.structure.ub[i] - at.x[i]
+                } else {
+                    at.x[i] - st.structure.lb[i]
+                });
+            }
+            b
+        };
+        // A QP the interior point cannot finish (nearly an LP when rho is tiny) is
+        // retried with a stronger proximal term.
+        let mut attempt = 0;
+        // the previous QP's active set first (one small equality QP once it settles)
+        let guessed = st
+            .active
+            .as_ref()
+            .filter(|_| st.structure.condensing.is_none());
+        let guessed = guessed.and_then(|act: &Vec<usize>| {
+            let hmat = st.structure.hessian(&st.hv, st.rho);
+            let b = rhs(&st.pt, None);
+            solve_csc_active(&hmat, &st.g, &amat, &b, me, act, ACTIVE_SET_TOL).map(|v| (hmat, v))
+        });
+        let (qp, sol) = if let Some((hmat, v)) = guessed {
+            (Qp::Full(hmat), v)
+        } else {
+            loop {
+                let qp = Qp::new(&st.structure, st.structure.hessian(&st.hv, st.rho), &amat);
+                match qp.solve(&st.g, &amat, &rhs(&st.pt, None), me, s.qp_max_iter) {
+                    Ok(v) => break (qp, v),
+                    Err(SolverError::QpInfeasible) => {
+                        finish!(SqpStatus::Infeasible, &st.best, st.best_kkt, &st.y, k)
                     }
-                    rho = (rho * 100.0).min(1e8);
+                    Err(e) => {
+                        attempt += 1;
+                        if attempt > 4 {
+                            finish!(
+                                SqpStatus::QpFailure(e.to_string()),
+                                &st.best,
+                                st.best_kkt,
+                                &st.y,
+                                k
+                            );
+                        }
+                        st.rho = (st.rho * 100.0).max(1e-4);
+                    }
                 }
             }
+        };
+        let ymax = sol.y_in.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        st.active = Some(
+            (0..sol.y_in.len())
+                .filter(|&r| sol.y_in[r] > ACTIVE_MULTIPLIER * (1.0 + ymax))
+                .collect(),
+        );
+        let dvec = sol.x;
+        let y_new = sol
+            .y_eq
+            .iter()
+            .chain(&sol.y_in[..mi])
+            .copied()
+            .collect::<Vec<_>>();
+        let z_new = sol.y_in[mi..].to_vec();
+        // KKT residuals at x with the QP multipliers
+        let jmat = st.structure.jac.matrix(&st.jv);
+        st.kkt = residuals(&st.structure, &jmat, &st.g, &st.pt, &y_new, &z_new);
+        let step = dvec.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        let xnorm = st.pt.x.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        if better(&st.pt, &st.best, s.feas_tol) || k == 0 {
+            st.best = st.pt.clone();
+            st.best_kkt = st.kkt;
         }
-        if better(&pt, &best, s.feas_tol) {
-            best = pt;
-            best_kkt = kkt;
+        let converged = st.kkt.feasibility <= s.feas_tol
+            && ((st.kkt.stationarity <= s.tol && st.kkt.complementarity <= s.tol)
+                || step <= 1e-13 * (1.0 + xnorm));
+        // IPOPT's "acceptable" level: feasible to `acceptable_feas_tol`, nearly
+        // stationary, and the objective no longer moving (degenerate problems, e.g.
+        // singular arcs, converge only linearly); reported as its own status.
+        st.history.push(st.pt.f);
+        let window = s.acceptable_window;
+        let stagnant = window > 0
+            && st.history.len() > window
+            && (st.history[st.history.len() - 1 - window] - st.pt.f).abs()
+                <= s.acceptable_change * (1.0 + st.pt.f.abs());
+        if !converged
+            && stagnant
+            && st.kkt.feasibility <= s.acceptable_feas_tol
+            && st.kkt.stationarity <= s.acceptable_tol
+        {
+            finish!(SqpStatus::Acceptable, &st.pt, st.kkt, &y_new, k);
         }
-        finish(
-            SqpStatus::MaxIterations,
-            &best,
-            best_kkt,
-            &y,
-            s.max_iter,
-            evaluations,
-            jacobians,
-        )
+        if converged {
+            st.last_iteration = Some(Iteration {
+                k,
+                f: st.pt.f,
+                kkt: st.kkt,
+                alpha: 0.0,
+                step,
+                working: 0,
+                elastic: false,
+            });
+            finish!(SqpStatus::Converged, &st.pt, st.kkt, &y_new, k);
+        }
+        // penalty and directional derivative of the l1 merit function
+        // Nocedal & Wright (18.36): the smallest penalty for which d is a descent
+        // direction with margin, mu >= (g'd + d'Pd/2) / ((1 - 0.5) |c|_1); recomputed
+        // each iteration (not only increased) so early multiplier spikes do not
+        // freeze the steps.
+        let gd: f64 = st.g.iter().zip(&dvec).map(|(a, b)| a * b).sum();
+        let mut pd = vec![0.0; n];
+        let hmat = qp.hessian();
+        crate::sparse::add_times(hmat, &dvec, &mut pd);
+        // hmat stores the upper triangle: add the strictly lower part
+        let diag_free: f64 = (0..n)
+            .map(|j| {
+                (hmat.colptr[j]..hmat.colptr[j + 1])
+                    .filter(|&k| hmat.rowval[k] != j)
+                    .map(|k| hmat.nzval[k] * dvec[hmat.rowval[k]] * dvec[j])
+                    .sum::<f64>()
+            })
+            .sum();
+        let dpd = pd.iter().zip(&dvec).map(|(a, b)| a * b).sum::<f64>() + diag_free;
+        let v1 = st.pt.viol1();
+        if v1 > 0.0 {
+            let need = (gd + 0.5 * dpd.max(0.0)) / (0.5 * v1);
+            st.mu = need
+                .max(1e-6)
+                .max(if need > st.mu { need } else { 0.5 * st.mu });
+            st.mu = st.mu.max(need * 1.01);
+        }
+        let phi0 = st.pt.f + st.mu * st.pt.viol1();
+        let dphi = gd - st.mu * st.pt.viol1();
+        let backtracking = Backtracking {
+            armijo: s.armijo,
+            max_trials: s.max_backtracks,
+            shrink: Shrink::Halve,
+            on_failure: 0.5,
+        };
+        let slope = MeritSlope {
+            phi0,
+            phi_ref: phi0,
+            dd: dphi,
+        };
+        let merit = |t: Point| {
+            let phi = t.f + st.mu * t.viol1();
+            Trial { point: t, phi }
+        };
+        let clamped = |step: &[f64]| -> Vec<f64> {
+            (0..n)
+                .map(|i| (st.pt.x[i] + step[i]).clamp(st.structure.lb[i], st.structure.ub[i]))
+                .collect()
+        };
+        let points = |ask: Ask<'_, Point>| match ask {
+            Ask::Step(alpha) => {
+                let step: Vec<f64> = dvec.iter().map(|v| alpha * v).collect();
+                st.evaluations += 1;
+                evaluate(p, clamped(&step), d).ok().map(merit)
+            }
+            Ask::Correction(_) if !(s.second_order_correction && m > 0) => None,
+            Ask::Correction(full) => {
+                // the same QP, constraints linearised with c(x + d) - J d
+                let mut jd = vec![0.0; m];
+                crate::sparse::add_times(&jmat, &dvec, &mut jd);
+                let shifted = Point {
+                    x: st.pt.x.clone(),
+                    f: st.pt.f,
+                    c_eq: full.c_eq.clone(),
+                    c_in: full.c_in.clone(),
+                };
+                let b = rhs(&shifted, Some(&jd));
+                let soc = qp.solve(&st.g, &amat, &b, me, s.qp_max_iter).ok()?;
+                st.evaluations += 1;
+                evaluate(p, clamped(&soc.x), d).ok().map(merit)
+            }
+        };
+        let (accepted, alpha) = backtracking.search(&slope, points);
+        st.last_iteration = Some(Iteration {
+            k,
+            f: st.pt.f,
+            kkt: st.kkt,
+            alpha: if accepted.is_some() { alpha } else { 0.0 },
+            step,
+            working: 0,
+            elastic: false,
+        });
+        if accepted.is_some() && alpha >= 1e-3 {
+            st.stalled = 0;
+        } else {
+            st.stalled += 1;
+        }
+        if st.stalled > 10 {
+            finish!(
+                SqpStatus::LineSearchFailure,
+                &st.best,
+                st.best_kkt,
+                &st.y,
+                k + 1
+            );
+        }
+        match accepted {
+            Some(t) => {
+                st.pt = t;
+                st.y = y_new;
+                st.zb = z_new;
+                st.rho = if alpha >= 1.0 {
+                    (st.rho * 0.1).max(s.prox_min)
+                } else if alpha < 0.25 {
+                    (st.rho * 10.0).min(1e8)
+                } else {
+                    st.rho
+                };
+            }
+            None => {
+                if st.rho >= 1e8 {
+                    finish!(
+                        SqpStatus::LineSearchFailure,
+                        &st.best,
+                        st.best_kkt,
+                        &st.y,
+                        k + 1
+                    );
+                }
+                st.rho = (st.rho * 100.0).min(1e8);
+            }
+        }
+        None
+    }
+}
+
+/// The state of a [`SparseSqp`] solve: made by [`SparseSqp::init`], advanced by
+/// [`SparseSqp::next_iter`], turned into an [`SqpResult`] by [`SparseSqpState::into_result`].
+pub struct SparseSqpState {
+    structure: Structure,
+    /// the row of each Jacobian entry
+    jac_rows: Vec<usize>,
+    pt: Point,
+    evaluations: usize,
+    jacobians: usize,
+    /// multipliers `[y_eq, y_in]` of the last accepted step
+    y: Vec<f64>,
+    /// proximal weight
+    rho: f64,
+    /// multipliers of the bound rows
+    zb: Vec<f64>,
+    /// inequality rows (constraints, then bounds) active at the last QP solution
+    active: Option<Vec<usize>>,
+    /// consecutive iterations without an acceptable step
+    stalled: usize,
+    /// objective of every iterate, for the acceptable test
+    history: Vec<f64>,
+    /// penalty of the l1 merit function
+    mu: f64,
+    best: Point,
+    best_kkt: KktResiduals,
+    kkt: KktResiduals,
+    g: Vec<f64>,
+    jv: Vec<f64>,
+    hv: Vec<f64>,
+    iterations: usize,
+    /// the feasibility tolerance that ranks the iterates
+    feas_tol: f64,
+    /// how the solve ended, once it has
+    end: Option<Finish>,
+    last_iteration: Option<Iteration>,
+}
+
+/// The point a finished solve returns.
+struct Finish {
+    x: Vec<f64>,
+    f: f64,
+    kkt: KktResiduals,
+    y: Vec<f64>,
+    iterations: usize,
+}
+
+impl SparseSqpState {
+    /// Iterations made so far.
+    pub fn iterations(&self) -> usize {
+        self.iterations
+    }
+
+    /// The current iterate.
+    pub fn x(&self) -> &[f64] {
+        &self.pt.x
+    }
+
+    /// The log line of the last iteration that reported one; taking it clears it.
+    pub fn take_iteration(&mut self) -> Option<Iteration> {
+        self.last_iteration.take()
+    }
+
+    /// The result of a solve that ended with `status`: the point [`SparseSqp::next_iter`]
+    /// ended on, or (stopped from outside, e.g. at the iteration limit) the best iterate
+    /// seen (feasible before infeasible, then by objective).
+    pub fn into_result(mut self, status: SqpStatus) -> SqpResult {
+        let me = self.structure.dims.m_eq;
+        let end = self.end.take().unwrap_or_else(|| {
+            let (pt, kkt) = if better(&self.pt, &self.best, self.feas_tol) {
+                (&self.pt, self.kkt)
+            } else {
+                (&self.best, self.best_kkt)
+            };
+            Finish {
+                x: pt.x.clone(),
+                f: pt.f,
+                kkt,
+                y: self.y.clone(),
+                iterations: self.iterations,
+            }
+        });
+        SqpResult {
+            status,
+            last: end.x.clone(),
+            x: end.x,
+            f: end.f,
+            kkt: end.kkt,
+            y_eq: end.y[..me].to_vec(),
+            y_in: end.y[me..].to_vec(),
+            iterations: end.iterations,
+            evaluations: self.evaluations,
+            jacobians: self.jacobians,
+            hessian: Vec::new(),
+        }
+    }
+}
+
+/// Whether `a` is a better point than `b`: both feasible to `tol` and a lower objective,
+/// or less violated.
+fn better(a: &Point, b: &Point, tol: f64) -> bool {
+    let (va, vb) = (a.viol_inf(), b.viol_inf());
+    if va <= tol && vb <= tol {
+        a.f < b.f
+    } else {
+        va < vb
     }
 }
 
