@@ -14,6 +14,7 @@ static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use idvd::attitude::time_optimal::{self, Guess, ReferenceSettings};
+use idvd::solvers::argmin_sqp::SqpObservers;
 use idvd::{cli::reproduce::COARSE_NODES, paper::PAPER};
 
 fn bench(c: &mut Criterion) {
@@ -36,7 +37,13 @@ fn bench(c: &mut Criterion) {
             g.bench_with_input(
                 BenchmarkId::new(format!("table{}", case.table), n),
                 &s,
-                |b, s| b.iter(|| time_optimal::solve(&m, &guess, s, None).unwrap().tf),
+                |b, s| {
+                    b.iter(|| {
+                        time_optimal::solve(&m, &guess, s, &SqpObservers::new())
+                            .unwrap()
+                            .tf
+                    })
+                },
             );
         }
         if case.table <= 3 {
@@ -49,7 +56,13 @@ fn bench(c: &mut Criterion) {
             g.bench_with_input(
                 BenchmarkId::new(format!("table{}_whole_qp", case.table), 100),
                 &whole,
-                |b, s| b.iter(|| time_optimal::solve(&m, &guess, s, None).unwrap().tf),
+                |b, s| {
+                    b.iter(|| {
+                        time_optimal::solve(&m, &guess, s, &SqpObservers::new())
+                            .unwrap()
+                            .tf
+                    })
+                },
             );
         }
         if case.table == 2 {
@@ -58,7 +71,11 @@ fn bench(c: &mut Criterion) {
                 ..ReferenceSettings::default()
             };
             g.bench_with_input(BenchmarkId::new("table2_cold", 100), &cold, |b, s| {
-                b.iter(|| time_optimal::solve(&m, &guess, s, None).unwrap().tf)
+                b.iter(|| {
+                    time_optimal::solve(&m, &guess, s, &SqpObservers::new())
+                        .unwrap()
+                        .tf
+                })
             });
         }
     }

@@ -5,6 +5,7 @@
 //!
 //! `cargo run --release --example node_study [-- 25 50 100 200]`
 use idvd::attitude::time_optimal::{self, Guess, ReferenceSettings};
+use idvd::solvers::argmin_sqp::SqpObservers;
 use idvd::{cli::reproduce::COARSE_NODES, paper::PAPER};
 
 fn main() {
@@ -29,7 +30,7 @@ fn main() {
             coarse_nodes: (n > COARSE_NODES).then_some(COARSE_NODES),
             ..ReferenceSettings::default()
         };
-        match time_optimal::solve(&m, &guess, &s, None) {
+        match time_optimal::solve(&m, &guess, &s, &SqpObservers::new()) {
             Ok(r) => {
                 let v = time_optimal::verify(&m, &r, 20 * n).expect("forward integration");
                 println!(

@@ -4,6 +4,7 @@ use idvd::attitude::slew::Maneuver;
 use idvd::attitude::time_optimal::{self, Guess, ReferenceSettings, TimeOptimalSlew};
 use idvd::attitude::{Quat, RigidBody, TorqueBounds};
 use idvd::campaign::random_maneuver;
+use idvd::solvers::argmin_sqp::SqpObservers;
 use idvd::solvers::{Collocation, OptimalControlProblem, Pseudospectral};
 
 fn case1_180() -> Maneuver {
@@ -43,7 +44,7 @@ fn saturated_share(r: &time_optimal::ReferenceSolution, tol: f64) -> f64 {
 #[test]
 fn case1_180_is_bang_bang_non_eigenaxis_and_flies_to_the_target() {
     let m = case1_180();
-    let r = time_optimal::solve(&m, &idvd_guess(&m), &settings(30), None).unwrap();
+    let r = time_optimal::solve(&m, &idvd_guess(&m), &settings(30), &SqpObservers::new()).unwrap();
     assert!(r.status.is_converged(), "{:?}", r.status);
     // Bilimoria-Wie: 3.2431; 30 nodes resolve it to about 1e-3
     assert!((r.tf - 3.2431).abs() < 5e-3, "t_f = {}", r.tf);
@@ -75,7 +76,7 @@ fn case1_180_is_bang_bang_non_eigenaxis_and_flies_to_the_target() {
 fn radau_variant_agrees_with_gauss() {
     let m = case1_180();
     let g = idvd_guess(&m);
-    let gauss = time_optimal::solve(&m, &g, &settings(25), None).unwrap();
+    let gauss = time_optimal::solve(&m, &g, &settings(25), &SqpObservers::new()).unwrap();
     let radau = time_optimal::solve(
         &m,
         &g,
@@ -83,7 +84,7 @@ fn radau_variant_agrees_with_gauss() {
             collocation: Collocation::Radau,
             ..settings(25)
         },
-        None,
+        &SqpObservers::new(),
     )
     .unwrap();
     assert!(
@@ -105,13 +106,23 @@ fn radau_variant_agrees_with_gauss() {
 #[test]
 fn the_eigenaxis_guess_is_a_trap_and_a_perturbation_escapes_it() {
     let m = case1_180();
-    let plain =
-        time_optimal::solve(&m, &Guess::eigenaxis(&m, 0.0).unwrap(), &settings(20), None).unwrap();
+    let plain = time_optimal::solve(
+        &m,
+        &Guess::eigenaxis(&m, 0.0).unwrap(),
+        &settings(20),
+        &SqpObservers::new(),
+    )
+    .unwrap();
     // converges, but to the symmetric (eigenaxis-like) KKT point
     assert!(plain.status.is_converged(), "{:?}", plain.status);
     assert!(plain.tf > 3.5, "t_f = {}", plain.tf);
-    let kicked =
-        time_optimal::solve(&m, &Guess::eigenaxis(&m, 0.2).unwrap(), &settings(20), None).unwrap();
+    let kicked = time_optimal::solve(
+        &m,
+        &Guess::eigenaxis(&m, 0.2).unwrap(),
+        &settings(20),
+        &SqpObservers::new(),
+    )
+    .unwrap();
     assert!(kicked.tf < 3.3, "t_f = {}", kicked.tf);
 }
 
@@ -123,10 +134,21 @@ fn bad_inputs_are_typed_errors() {
     assert!(TimeOptimalSlew::new(&m, m.qf, f64::NAN).is_err());
     let p = TimeOptimalSlew::new(&m, m.qf, 10.0).unwrap();
     assert_eq!((p.state_dim(), p.control_dim()), (7, 3));
-    let one = Pseudospectral::gauss(1).solve(&p, 3.0, &|_| vec![0.0; 7], &|_| vec![0.0; 3], None);
+    let one = Pseudospectral::gauss(1).solve(
+        &p,
+        3.0,
+        &|_| vec![0.0; 7],
+        &|_| vec![0.0; 3],
+        &SqpObservers::new(),
+    );
     assert!(one.is_err());
-    let nan =
-        Pseudospectral::gauss(10).solve(&p, 3.0, &|_| vec![f64::NAN; 7], &|_| vec![0.0; 3], None);
+    let nan = Pseudospectral::gauss(10).solve(
+        &p,
+        3.0,
+        &|_| vec![f64::NAN; 7],
+        &|_| vec![0.0; 3],
+        &SqpObservers::new(),
+    );
     assert!(nan.is_err());
 }
 
@@ -139,7 +161,7 @@ fn campaign(n: u64, nodes: usize) -> (usize, Vec<String>) {
     for seed in 0..n {
         let m = random_maneuver(seed, 0.0).unwrap();
         let g = idvd_guess(&m);
-        let r = time_optimal::solve(&m, &g, &settings(nodes), None);
+        let r = time_optimal::solve(&m, &g, &settings(nodes), &SqpObservers::new());
         let good = match &r {
             Ok(r) => {
                 let v = time_optimal::verify(&m, r, 1000);
@@ -189,7 +211,7 @@ fn case1_180_at_100_nodes_is_bilimoria_wie() {
             coarse_nodes: Some(25),
             ..settings(100)
         },
-        None,
+        &SqpObservers::new(),
     )
     .unwrap();
     assert!(r.status.is_converged(), "{:?}", r.status);

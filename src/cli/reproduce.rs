@@ -14,6 +14,7 @@ use attitude::time_optimal::{self, Guess, ReferenceSettings, Verification};
 use attitude::EigenaxisSlew;
 use flatness_core::SpeedLawKind;
 use serde::Serialize;
+use solvers::argmin_sqp::SqpObservers;
 use std::fmt::Write as _;
 use std::path::Path;
 use std::time::Instant;
@@ -242,7 +243,7 @@ fn pseudospectral_row(
         sqp: solvers::SparseSqpSettings::default().max_iter(150),
         ..ReferenceSettings::default()
     };
-    let sol = time_optimal::solve(m, guess, &settings, None);
+    let sol = time_optimal::solve(m, guess, &settings, &SqpObservers::new());
     let (tf, status, time, iterations, verification) = match &sol {
         Ok(s) => {
             let v = time_optimal::verify(m, s, 2000).ok();
@@ -450,8 +451,8 @@ pub fn figure(case: &PaperCase) -> Result<String, CliError> {
         sqp: solvers::SparseSqpSettings::default().max_iter(150),
         ..ReferenceSettings::default()
     };
-    let r =
-        time_optimal::solve(&m, &guess, &settings, None).map_err(|e| fail("pseudospectral", &e))?;
+    let r = time_optimal::solve(&m, &guess, &settings, &SqpObservers::new())
+        .map_err(|e| fail("pseudospectral", &e))?;
     let verified =
         r.status.is_success() && time_optimal::verify(&m, &r, 2000).is_ok_and(|v| v.passed);
     let status = if verified {

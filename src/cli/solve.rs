@@ -2,12 +2,14 @@
 //! and a trajectory table.
 use super::spec::{AttitudeMethod, AttitudeSpec, ReferenceStart, Spec, TranslationSpec};
 use super::CliError;
+use argmin::core::observers::{Observe, ObserverMode};
+use argmin::core::{Error as ArgminError, State, KV};
 use attitude::slew::{solve, Maneuver, SlewCheck, SlewSettings, SlewSolution};
 use attitude::time_optimal::{self, Guess, ReferenceSettings, ReferenceSolution, Verification};
 use attitude::EigenaxisSlew;
 use flatness_core::{SpeedLaw, Trajectory};
 use serde::Serialize;
-use solvers::Iteration;
+use solvers::argmin_sqp::{SqpIterState, SqpObservers};
 use std::io::Write;
 use std::time::Instant;
 use translation::docking::reference::{ReferenceCheck as DockingReferenceCheck, ReferenceDocking};
@@ -726,16 +728,12 @@ fn pseudospectral(
                 .unwrap_or_default()
         );
     }
+    let mut observers = SqpObservers::new();
+    if progress {
+        observers.push(Progress, ObserverMode::Always);
+    }
     let (sol, times) = timed(opts.repeat, || {
-        let mut obs = |it: &Iteration| {
-            if progress {
-                eprintln!(
-                    "  iter {:4}  t_f {:.6}  infeasibility {:.2e}  stationarity {:.2e}",
-                    it.k, it.f, it.kkt.feasibility, it.kkt.stationarity
-                );
-            }
-        };
-        time_optimal::solve(m, &guess, rs, Some(&mut obs))
+        time_optimal::solve(m, &guess, rs, &observers)
     })
     .map_err(failed)?;
     let dense_n = 10 * rs.nodes;
@@ -874,4 +872,22 @@ pub(super) fn reference_at(r: &ReferenceSolution, taus: &[f64]) -> Trajectory {
         push_row(&mut out, r, t, x, tr.control_lagrange(t));
     }
     out
+}
+
+/// The pseudospectral SQP's progress on stderr, one line per iteration that solved a QP.
+struct Progress;
+
+impl Observe<SqpIterState> for Progress {
+    fn observe_iter(&mut self, state: &SqpIterState, kv: &KV) -> Result<(), ArgminError> {
+        let get = |key: &str| kv.get(key).and_then(|v| v.get_float());
+        if let (Some(f), Some(feas), Some(stat)) =
+            (get("f"), get("feasibility"), get("stationarity"))
+        {
+            eprintln!(
+                "  iter {:4}  t_f {f:.6}  infeasibility {feas:.2e}  stationarity {stat:.2e}",
+                state.get_iter()
+            );
+        }
+        Ok(())
+    }
 }

@@ -12,10 +12,10 @@ use crate::{AttitudeError, EigenaxisSlew, Quat};
 use flatness_core::integrate::{integrate, Tolerances};
 use flatness_core::{Scalar, Trajectory};
 use serde::{Deserialize, Serialize};
+use solvers::argmin_sqp::SqpObservers;
 use solvers::NodeTrajectory;
 use solvers::{
-    Collocation, KktResiduals, Observer, OptimalControlProblem, Pseudospectral, SparseSqpSettings,
-    SqpStatus,
+    Collocation, KktResiduals, OptimalControlProblem, Pseudospectral, SparseSqpSettings, SqpStatus,
 };
 use std::time::Instant;
 
@@ -251,12 +251,13 @@ pub struct ReferenceSolution {
     pub qf: [f64; 4],
 }
 
-/// Solve the minimum-time problem of `m` from `guess`.
+/// Solve the minimum-time problem of `m` from `guess`, the SQP's iterations reported to
+/// `observers` (argmin's; [`SqpObservers::new`] for none).
 pub fn solve(
     m: &Maneuver,
     guess: &Guess,
     settings: &ReferenceSettings,
-    observer: Option<&mut dyn Observer>,
+    observers: &SqpObservers,
 ) -> Result<ReferenceSolution, AttitudeError> {
     let start = Instant::now();
     let last = guess
@@ -284,7 +285,7 @@ pub fn solve(
         &state,
         &control,
         settings.coarse_nodes,
-        observer,
+        observers,
     )?;
     Ok(ReferenceSolution {
         start: guess.name.clone(),

@@ -1,10 +1,11 @@
-//! The SQP method as an [argmin](https://argmin-rs.org) [`Solver`], to run under argmin's
-//! [`Executor`](argmin::core::Executor) with its observers, checkpointing, time-outs and
-//! iteration limits.
+//! The SQP methods as [argmin](https://argmin-rs.org) [`Solver`]s, to run under argmin's
+//! [`Executor`](argmin::core::Executor) with its observers, time-outs and iteration limits.
 //!
-//! Each argmin iteration is one [`Sqp::next_iter`], so the iterates are those of
-//! [`Sqp::solve`]. The parameter vector is a `Vec<f64>`; the problem is any [`Gradient`] +
-//! [`Jacobian`] problem (every inequality row linearised, BFGS).
+//! Each argmin iteration is one [`Sqp::next_iter`] ([`ArgminSqp`], for any [`Gradient`] +
+//! [`Jacobian`] problem: every inequality row linearised, BFGS) or one
+//! [`SparseSqp::next_iter`] ([`ArgminSparseSqp`], for [`Gradient`] + [`SparseJacobian`] +
+//! [`BlockHessian`] problems; the pseudospectral method runs this way), so the iterates are
+//! those of the direct calls. The parameter vector is a `Vec<f64>`.
 //!
 //! argmin ranks iterates by cost alone, which for a constrained problem would let an
 //! infeasible point with a low objective count as the best. The state's cost is therefore the
@@ -13,8 +14,8 @@
 //! result (status, multipliers, KKT residuals, counts) is [`ArgminSqp::result`].
 //!
 //! Every iteration that solved a QP reports to the observers the keys `f`, `stationarity`,
-//! `feasibility`, `complementarity`, `step` (`|d|_inf`), `working` (working-set size) and
-//! `elastic`.
+//! `feasibility`, `complementarity`, `step` (`|d|_inf`), `alpha` (the accepted step length;
+//! NaN where the dense SQP does not report it), `working` (working-set size) and `elastic`.
 //!
 //! ```
 //! use argmin::core::{observers::ObserverMode, Executor, State};
@@ -57,13 +58,19 @@
 //! assert!(result.status.is_converged());
 //! ```
 use crate::goldfarb_idnani::GoldfarbIdnani;
-use crate::nlp::{Gradient, Jacobian};
+use crate::nlp::{BlockHessian, Gradient, Jacobian, SparseJacobian};
 use crate::qp::QpSolver;
-use crate::sqp::{Sqp, SqpResult, SqpSettings, SqpState, SqpStatus};
+use crate::sparse_sqp::{SparseSqp, SparseSqpState};
+use crate::sqp::{Iteration, Sqp, SqpResult, SqpSettings, SqpState, SqpStatus};
 use crate::sqp_problem::SqpProblem;
 use argmin::core::{
     ArgminError, Error, IterState, Problem, Solver, State, TerminationReason, TerminationStatus, KV,
 };
+
+/// The observers of an SQP run (argmin's container: each observer with its
+/// [`ObserverMode`](argmin::core::observers::ObserverMode)), as the pseudospectral solve takes
+/// them.
+pub type SqpObservers = argmin::core::observers::Observers<SqpIterState>;
 
 /// The argmin state the SQP runs with: `Vec<f64>` parameters and an `f64` cost; no
 /// gradient, Jacobian or Hessian is kept in it (the SQP keeps its own).
@@ -118,13 +125,69 @@ impl<Q: QpSolver> ArgminSqp<Q> {
     }
 }
 
-/// The argmin cost of the SQP iterate: the objective when feasible, `+inf` otherwise.
-fn cost(state: &SqpState, settings: &SqpSettings) -> f64 {
-    if state.violation() <= settings.feas_tol {
-        state.f()
+/// The argmin cost of an SQP iterate: the objective when feasible to `feas_tol`, `+inf`
+/// otherwise.
+fn cost(f: f64, violation: f64, feas_tol: f64) -> f64 {
+    if violation <= feas_tol {
+        f
     } else {
         f64::INFINITY
     }
+}
+
+/// The observers' key-value store of one iteration's log line.
+fn kv_of(it: &Iteration) -> KV {
+    let mut kv = KV::new();
+    kv.insert("f", it.f.into())
+        .insert("stationarity", it.kkt.stationarity.into())
+        .insert("feasibility", it.kkt.feasibility.into())
+        .insert("complementarity", it.kkt.complementarity.into())
+        .insert("step", it.step.into())
+        .insert("alpha", it.alpha.into())
+        .insert("working", (it.working as u64).into())
+        .insert("elastic", it.elastic.into());
+    kv
+}
+
+/// argmin's termination status for an SQP that ended with `end` (or not yet) after `iter`
+/// of at most `max_iter` iterations.
+fn termination(end: Option<&SqpStatus>, iter: u64, max_iter: usize) -> TerminationStatus {
+    match end {
+        Some(SqpStatus::Converged) => {
+            TerminationStatus::Terminated(TerminationReason::SolverConverged)
+        }
+        Some(status) => {
+            TerminationStatus::Terminated(TerminationReason::SolverExit(format!("{status:?}")))
+        }
+        None if iter >= max_iter as u64 => {
+            TerminationStatus::Terminated(TerminationReason::MaxItersReached)
+        }
+        None => TerminationStatus::NotTerminated,
+    }
+}
+
+/// The starting point of the executor's state, or the error that says it is missing.
+fn start(state: &mut SqpIterState, solver: &str) -> Result<Vec<f64>, Error> {
+    state.take_param().ok_or_else(|| -> Error {
+        ArgminError::NotInitialized {
+            text: format!("{solver} needs a starting point: configure the state with `param`"),
+        }
+        .into()
+    })
+}
+
+fn no_problem() -> Error {
+    ArgminError::NotInitialized {
+        text: "the executor holds no problem".into(),
+    }
+    .into()
+}
+
+fn not_initialised(solver: &str) -> Error {
+    ArgminError::NotInitialized {
+        text: format!("{solver}::next_iter before init"),
+    }
+    .into()
 }
 
 impl<O: Gradient + Jacobian, Q: QpSolver> Solver<O, SqpIterState> for ArgminSqp<Q> {
@@ -137,28 +200,18 @@ impl<O: Gradient + Jacobian, Q: QpSolver> Solver<O, SqpIterState> for ArgminSqp<
         problem: &mut Problem<O>,
         mut state: SqpIterState,
     ) -> Result<(SqpIterState, Option<KV>), Error> {
-        let x0 = state.take_param().ok_or_else(|| -> Error {
-            ArgminError::NotInitialized {
-                text: "ArgminSqp needs a starting point: configure the state with `param`".into(),
-            }
-            .into()
-        })?;
-        let prob = problem.problem.as_mut().ok_or_else(|| -> Error {
-            ArgminError::NotInitialized {
-                text: "the executor holds no problem".into(),
-            }
-            .into()
-        })?;
+        let x0 = start(&mut state, "ArgminSqp")?;
+        let prob = problem.problem.as_mut().ok_or_else(no_problem)?;
         self.end = None;
         self.failed = None;
         match self
             .sqp
             .init(&mut SqpProblem::new(prob), &x0, self.hessian.as_deref())
         {
-            Ok(sqp_state) => {
-                let c = cost(&sqp_state, &self.sqp.settings);
-                state = state.param(sqp_state.x().to_vec()).cost(c);
-                self.state = Some(sqp_state);
+            Ok(st) => {
+                let c = cost(st.f(), st.violation(), self.sqp.settings.feas_tol);
+                state = state.param(st.x().to_vec()).cost(c);
+                self.state = Some(st);
             }
             Err(failed) => {
                 self.end = Some(failed.status.clone());
@@ -174,40 +227,114 @@ impl<O: Gradient + Jacobian, Q: QpSolver> Solver<O, SqpIterState> for ArgminSqp<
         problem: &mut Problem<O>,
         state: SqpIterState,
     ) -> Result<(SqpIterState, Option<KV>), Error> {
-        let (Some(prob), Some(sqp_state)) = (problem.problem.as_mut(), self.state.as_mut()) else {
-            return Err(ArgminError::NotInitialized {
-                text: "ArgminSqp::next_iter before init".into(),
-            }
-            .into());
+        let (Some(prob), Some(st)) = (problem.problem.as_mut(), self.state.as_mut()) else {
+            return Err(not_initialised("ArgminSqp"));
         };
-        self.end = self.sqp.next_iter(&mut SqpProblem::new(prob), sqp_state);
-        let kv = sqp_state.take_iteration().map(|it| {
-            let mut kv = KV::new();
-            kv.insert("f", it.f.into())
-                .insert("stationarity", it.kkt.stationarity.into())
-                .insert("feasibility", it.kkt.feasibility.into())
-                .insert("complementarity", it.kkt.complementarity.into())
-                .insert("step", it.step.into())
-                .insert("working", (it.working as u64).into())
-                .insert("elastic", it.elastic.into());
-            kv
-        });
-        let c = cost(sqp_state, &self.sqp.settings);
-        Ok((state.param(sqp_state.x().to_vec()).cost(c), kv))
+        self.end = self.sqp.next_iter(&mut SqpProblem::new(prob), st);
+        let kv = st.take_iteration().map(|it| kv_of(&it));
+        let c = cost(st.f(), st.violation(), self.sqp.settings.feas_tol);
+        Ok((state.param(st.x().to_vec()).cost(c), kv))
     }
 
     fn terminate(&mut self, state: &SqpIterState) -> TerminationStatus {
-        match &self.end {
-            Some(SqpStatus::Converged) => {
-                TerminationStatus::Terminated(TerminationReason::SolverConverged)
-            }
-            Some(status) => {
-                TerminationStatus::Terminated(TerminationReason::SolverExit(format!("{status:?}")))
-            }
-            None if state.get_iter() >= self.sqp.settings.max_iter as u64 => {
-                TerminationStatus::Terminated(TerminationReason::MaxItersReached)
-            }
-            None => TerminationStatus::NotTerminated,
+        termination(
+            self.end.as_ref(),
+            state.get_iter(),
+            self.sqp.settings.max_iter,
+        )
+    }
+}
+
+/// [`SparseSqp`] as an argmin [`Solver`] (see the [module documentation](self)).
+pub struct ArgminSparseSqp {
+    sqp: SparseSqp,
+    multipliers: Option<Vec<f64>>,
+    state: Option<SparseSqpState>,
+    /// how the SQP ended, once it has
+    end: Option<SqpStatus>,
+    /// the result of a start that could not be evaluated
+    failed: Option<SqpResult>,
+}
+
+impl ArgminSparseSqp {
+    /// The solver for argmin's `Executor`. Its iteration limit is the smaller of
+    /// [`SparseSqpSettings::max_iter`](crate::SparseSqpSettings::max_iter) and the
+    /// executor's `max_iters`.
+    pub fn new(sqp: SparseSqp) -> Self {
+        Self {
+            sqp,
+            multipliers: None,
+            state: None,
+            end: None,
+            failed: None,
         }
+    }
+
+    /// Start from the constraint multipliers `y0` (`[y_eq, y_in]`, as
+    /// [`SparseSqp::solve_from`]) instead of zero.
+    pub fn with_multipliers(mut self, y0: Vec<f64>) -> Self {
+        self.multipliers = Some(y0);
+        self
+    }
+
+    /// The SQP's result once the executor has run (as [`ArgminSqp::result`]).
+    pub fn result(self) -> Option<SqpResult> {
+        if let Some(failed) = self.failed {
+            return Some(failed);
+        }
+        let end = self.end.unwrap_or(SqpStatus::MaxIterations);
+        self.state.map(|state| state.into_result(end))
+    }
+}
+
+impl<O: Gradient + SparseJacobian + BlockHessian> Solver<O, SqpIterState> for ArgminSparseSqp {
+    fn name(&self) -> &str {
+        "sparse SQP"
+    }
+
+    fn init(
+        &mut self,
+        problem: &mut Problem<O>,
+        mut state: SqpIterState,
+    ) -> Result<(SqpIterState, Option<KV>), Error> {
+        let x0 = start(&mut state, "ArgminSparseSqp")?;
+        let prob = problem.problem.as_mut().ok_or_else(no_problem)?;
+        self.end = None;
+        self.failed = None;
+        match self.sqp.init(prob, &x0, self.multipliers.as_deref()) {
+            Ok(st) => {
+                let c = cost(st.f(), st.violation(), self.sqp.settings.feas_tol);
+                state = state.param(st.x().to_vec()).cost(c);
+                self.state = Some(st);
+            }
+            Err(failed) => {
+                self.end = Some(failed.status.clone());
+                self.failed = Some(*failed);
+                state = state.param(x0);
+            }
+        }
+        Ok((state, None))
+    }
+
+    fn next_iter(
+        &mut self,
+        problem: &mut Problem<O>,
+        state: SqpIterState,
+    ) -> Result<(SqpIterState, Option<KV>), Error> {
+        let (Some(prob), Some(st)) = (problem.problem.as_mut(), self.state.as_mut()) else {
+            return Err(not_initialised("ArgminSparseSqp"));
+        };
+        self.end = self.sqp.next_iter(prob, st);
+        let kv = st.take_iteration().map(|it| kv_of(&it));
+        let c = cost(st.f(), st.violation(), self.sqp.settings.feas_tol);
+        Ok((state.param(st.x().to_vec()).cost(c), kv))
+    }
+
+    fn terminate(&mut self, state: &SqpIterState) -> TerminationStatus {
+        termination(
+            self.end.as_ref(),
+            state.get_iter(),
+            self.sqp.settings.max_iter,
+        )
     }
 }

@@ -43,6 +43,20 @@
 //! ```
 
 #![warn(missing_docs)]
+
+/// Builder-style setters of a settings struct, one per field: `fn field(self, v) -> Self`
+/// with the field's own documentation.
+macro_rules! setters {
+    ($($(#[$doc:meta])* $field:ident: $ty:ty;)*) => {
+        $(
+            $(#[$doc])*
+            pub fn $field(mut self, v: $ty) -> Self {
+                self.$field = v;
+                self
+            }
+        )*
+    };
+}
 pub mod argmin_sqp;
 mod clarabel_qp;
 pub mod collocation;
@@ -75,8 +89,6 @@ pub use pseudospectral::{
 };
 pub use qp::{DenseQp, QpSolution, QpSolver};
 pub use scaled::Scaled;
-pub use sparse_sqp::{SparseSqp, SparseSqpSettings};
-pub use sqp::{
-    Iteration, KktResiduals, Observer, Sqp, SqpResult, SqpSettings, SqpState, SqpStatus,
-};
+pub use sparse_sqp::{SparseSqp, SparseSqpSettings, SparseSqpState};
+pub use sqp::{Iteration, KktResiduals, Sqp, SqpResult, SqpSettings, SqpState, SqpStatus};
 pub use sqp_problem::SqpProblem;

@@ -22,6 +22,7 @@
 //! is not a variable), so each node's derivatives form one dense block: a `DualSVec64`
 //! Jacobian and a `Dual2SVec64` Hessian of `s . f(x, u)` per node (and one for `psi`),
 //! scattered into the sparse matrices of [`SparseJacobian`] and [`BlockHessian`].
+use crate::argmin_sqp::{ArgminSparseSqp, SqpIterState, SqpObservers};
 use crate::collocation::{
     barycentric_weights, differentiation_matrix, legendre_gauss, legendre_gauss_radau,
 };
@@ -29,8 +30,10 @@ use crate::condensed::Condensing;
 use crate::nlp::{BlockHessian, Gradient, Nlp, NlpDims, SparseJacobian};
 use crate::ocp::OptimalControlProblem;
 use crate::sparse_sqp::{SparseSqp, SparseSqpSettings};
-use crate::sqp::{KktResiduals, Observer, SqpStatus};
+use crate::sqp::{KktResiduals, SqpStatus};
 use crate::SolverError;
+use argmin::core::observers::ObserverMode;
+use argmin::core::Executor;
 use nalgebra::{Const, U1};
 use num_dual::{Derivative, Dual2SVec64, DualSVec64};
 use serde::{Deserialize, Serialize};
@@ -974,15 +977,15 @@ impl Pseudospectral {
         tf: f64,
         state: &dyn Fn(f64) -> Vec<f64>,
         control: &dyn Fn(f64) -> Vec<f64>,
-        observer: Option<&mut dyn Observer>,
+        observers: &SqpObservers,
     ) -> Result<PseudospectralSolution, SolverError> {
-        self.solve_warm(problem, tf, state, control, None, observer)
+        self.solve_warm(problem, tf, state, control, None, observers)
     }
 
     /// Mesh continuation: solve on `coarse` nodes first (cheap, and it fixes the switching
     /// structure), then on `self.nodes` from its state and (linear) control interpolants and
     /// its costates, which give the fine QPs a Lagrangian Hessian from the start (with the
-    /// proximal term at most 1e-3); the iterations of both are summed and the observer sees
+    /// proximal term at most 1e-3); the iterations of both are summed and the observers see
     /// the fine solve. Without `coarse`, or with `coarse >= self.nodes`, one solve.
     pub fn solve_continued<P: OptimalControlProblem>(
         &self,
@@ -991,16 +994,16 @@ impl Pseudospectral {
         state: &dyn Fn(f64) -> Vec<f64>,
         control: &dyn Fn(f64) -> Vec<f64>,
         coarse: Option<usize>,
-        observer: Option<&mut dyn Observer>,
+        observers: &SqpObservers,
     ) -> Result<PseudospectralSolution, SolverError> {
         let Some(c) = coarse.filter(|&c| c < self.nodes) else {
-            return self.solve(problem, tf, state, control, observer);
+            return self.solve(problem, tf, state, control, observers);
         };
         let first = Pseudospectral {
             nodes: c,
             ..self.clone()
         }
-        .solve(problem, tf, state, control, None)?;
+        .solve(problem, tf, state, control, &SqpObservers::new())?;
         let tr = &first.trajectory;
         let state = |t: f64| tr.state(t);
         let control = |t: f64| tr.control_linear(t);
@@ -1016,7 +1019,7 @@ impl Pseudospectral {
             },
             ..self.clone()
         };
-        let mut r = fine.solve_warm(problem, first.tf, &state, &control, Some(warm), observer)?;
+        let mut r = fine.solve_warm(problem, first.tf, &state, &control, Some(warm), observers)?;
         r.iterations += first.iterations;
         Ok(r)
     }
@@ -1030,9 +1033,9 @@ impl Pseudospectral {
         state: &dyn Fn(f64) -> Vec<f64>,
         control: &dyn Fn(f64) -> Vec<f64>,
         multipliers: Option<MultiplierGuess<'_>>,
-        observer: Option<&mut dyn Observer>,
+        observers: &SqpObservers,
     ) -> Result<PseudospectralSolution, SolverError> {
-        let mut nlp = PseudospectralNlp::new(problem, self.collocation, self.nodes)?;
+        let nlp = PseudospectralNlp::new(problem, self.collocation, self.nodes)?;
         let x0 = nlp.initial_point(tf, state, control);
         if x0.iter().any(|v| !v.is_finite()) {
             return Err(SolverError::NotFinite("initial guess"));
@@ -1048,9 +1051,26 @@ impl Pseudospectral {
             y.resize(dims.m_eq + dims.m_in, 0.0);
             y
         });
-        let r = SparseSqp::new(self.sqp.clone())
-            .condensing(nlp.condensing())
-            .solve_from(&mut nlp, &x0, y0.as_deref(), observer);
+        // the SQP under argmin's executor: its observers and its iteration limit
+        let mut solver =
+            ArgminSparseSqp::new(SparseSqp::new(self.sqp.clone()).condensing(nlp.condensing()));
+        if let Some(y0) = y0 {
+            solver = solver.with_multipliers(y0);
+        }
+        let max_iter = self.sqp.max_iter as u64;
+        let run = Executor::new(nlp, solver)
+            .configure(|s: SqpIterState| s.param(x0).max_iters(max_iter))
+            .add_observer(observers.clone(), ObserverMode::Always)
+            .timer(false)
+            .run()
+            .map_err(|e| SolverError::Invalid(format!("argmin executor: {e}")))?;
+        let nlp = run
+            .problem
+            .problem
+            .ok_or(SolverError::Invalid("argmin executor: no problem".into()))?;
+        let r = run.solver.result().ok_or(SolverError::Invalid(
+            "argmin executor: no SQP result".into(),
+        ))?;
         let nx = nlp.nx;
         let costates = (0..nlp.nodes())
             .map(|k| {
@@ -1220,7 +1240,13 @@ mod tests {
                 sqp: SparseSqpSettings::default(),
             };
             let r = ps
-                .solve(&p, 3.0, &|t| vec![t / 3.0, 1.0 / 3.0], &|_| vec![0.0], None)
+                .solve(
+                    &p,
+                    3.0,
+                    &|t| vec![t / 3.0, 1.0 / 3.0],
+                    &|_| vec![0.0],
+                    &SqpObservers::new(),
+                )
                 .unwrap();
             assert!(r.status.is_success(), "{col:?}: {:?}", r.status);
             assert!((r.tf - 2.5).abs() < 2e-2, "{col:?}: {}", r.tf);
@@ -1247,7 +1273,7 @@ mod tests {
                     3.0,
                     &|t| vec![t / 3.0, 1.0 / 3.0],
                     &|_| vec![0.0],
-                    None,
+                    &SqpObservers::new(),
                 )
                 .unwrap()
             };
@@ -1272,7 +1298,7 @@ mod tests {
                     3.0,
                     &|t| vec![t / 3.0, 1.0 / 3.0],
                     &|_| vec![0.0],
-                    None,
+                    &SqpObservers::new(),
                 )
                 .unwrap();
             assert!(s.status.is_converged(), "{col:?}: {:?}", s.status);

@@ -26,7 +26,7 @@ use crate::error::{in_unit_interval, non_negative, positive};
 use crate::line_search::{Ask, Backtracking, MeritSlope, Shrink, Trial};
 use crate::nlp::{BlockHessian, Gradient, NlpDims, SparseJacobian};
 use crate::sparse::{add_transpose_times, CscPattern};
-use crate::sqp::{Iteration, KktResiduals, Observer, SqpResult, SqpStatus};
+use crate::sqp::{Iteration, KktResiduals, SqpResult, SqpStatus};
 use crate::SolverError;
 use clarabel::algebra::CscMatrix;
 use nalgebra::{DMatrix, SymmetricEigen};
@@ -37,7 +37,8 @@ const ACTIVE_MULTIPLIER: f64 = 1e-7;
 /// Tolerance of the active-set QP's check against the full QP.
 const ACTIVE_SET_TOL: f64 = 1e-8;
 
-/// Settings of [`SparseSqp`] (builder-style setters).
+/// Settings of [`SparseSqp`]: a setter per field (builder style, like Clarabel's settings
+/// builder) and [`SparseSqpSettings::validate`], which [`SparseSqp::init`] runs.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SparseSqpSettings {
     /// Iteration limit.
@@ -118,30 +119,35 @@ impl SparseSqpSettings {
         Ok(())
     }
 
-    /// Set the iteration limit.
-    pub fn max_iter(mut self, v: usize) -> Self {
-        self.max_iter = v;
-        self
-    }
-    /// Set the stationarity tolerance.
-    pub fn tol(mut self, v: f64) -> Self {
-        self.tol = v;
-        self
-    }
-    /// Set the feasibility tolerance.
-    pub fn feas_tol(mut self, v: f64) -> Self {
-        self.feas_tol = v;
-        self
-    }
-    /// Set the initial proximal weight.
-    pub fn prox(mut self, v: f64) -> Self {
-        self.prox = v;
-        self
-    }
-    /// Condense the QPs (when the problem declares how) or solve them whole.
-    pub fn condense(mut self, v: bool) -> Self {
-        self.condense = v;
-        self
+    setters! {
+        /// Set the iteration limit.
+        max_iter: usize;
+        /// Set the stationarity tolerance.
+        tol: f64;
+        /// Set the feasibility tolerance.
+        feas_tol: f64;
+        /// Set the Armijo constant.
+        armijo: f64;
+        /// Set the largest number of backtracking steps.
+        max_backtracks: usize;
+        /// Set the initial proximal weight.
+        prox: f64;
+        /// Set the smallest proximal weight.
+        prox_min: f64;
+        /// Try a second-order correction when the full step is rejected, or not.
+        second_order_correction: bool;
+        /// Set the interior-point iteration cap of each QP (`None`: Clarabel's default).
+        qp_max_iter: Option<u32>;
+        /// Set the acceptable stop's window (0: never).
+        acceptable_window: usize;
+        /// Set the acceptable stop's largest relative objective change.
+        acceptable_change: f64;
+        /// Set the acceptable stop's largest scaled stationarity.
+        acceptable_tol: f64;
+        /// Set the acceptable stop's largest constraint violation.
+        acceptable_feas_tol: f64;
+        /// Condense the QPs (when given a [`Condensing`]) or solve them whole.
+        condense: bool;
     }
 }
 
@@ -345,13 +351,16 @@ impl SparseSqp {
 
     /// Solve from `x0` (projected on the bounds). Never panics on bad problems: failures
     /// come back as a status with the best iterate seen.
+    ///
+    /// To watch the iterations, run the solver under argmin's `Executor` with its observers
+    /// ([`crate::argmin_sqp::ArgminSparseSqp`]), or drive [`SparseSqp::init`] and
+    /// [`SparseSqp::next_iter`] and read [`SparseSqpState::take_iteration`].
     pub fn solve<P: Gradient + SparseJacobian + BlockHessian>(
         &self,
         p: &mut P,
         x0: &[f64],
-        observer: Option<&mut dyn Observer>,
     ) -> SqpResult {
-        self.solve_from(p, x0, None, observer)
+        self.solve_from(p, x0, None)
     }
 
     /// Solve from `x0` with initial constraint multipliers `y0` (`[y_eq, y_in]`), so the
@@ -361,7 +370,6 @@ impl SparseSqp {
         p: &mut P,
         x0: &[f64],
         y0: Option<&[f64]>,
-        mut observer: Option<&mut dyn Observer>,
     ) -> SqpResult {
         let mut state = match self.init(p, x0, y0) {
             Ok(state) => state,
@@ -369,11 +377,7 @@ impl SparseSqp {
         };
         let mut status = SqpStatus::MaxIterations;
         while state.iterations < self.settings.max_iter {
-            let end = self.next_iter(p, &mut state);
-            if let (Some(o), Some(it)) = (observer.as_deref_mut(), state.take_iteration()) {
-                o.observe(&it);
-            }
-            if let Some(end) = end {
+            if let Some(end) = self.next_iter(p, &mut state) {
                 status = end;
                 break;
             }
@@ -819,6 +823,16 @@ impl SparseSqpState {
         &self.pt.x
     }
 
+    /// Objective at the current iterate.
+    pub fn f(&self) -> f64 {
+        self.pt.f
+    }
+
+    /// Largest constraint violation at the current iterate.
+    pub fn violation(&self) -> f64 {
+        self.pt.viol_inf()
+    }
+
     /// The log line of the last iteration that reported one; taking it clears it.
     pub fn take_iteration(&mut self) -> Option<Iteration> {
         self.last_iteration.take()
@@ -1049,13 +1063,58 @@ mod tests {
 
     #[test]
     fn hs71_reaches_the_known_optimum() {
-        let r = SparseSqp::default().solve(&mut Hs71, &[1.0, 5.0, 5.0, 1.0], None);
+        let r = SparseSqp::default().solve(&mut Hs71, &[1.0, 5.0, 5.0, 1.0]);
         assert!(r.status.is_success(), "{:?}", r.status);
         assert!((r.f - 17.014_017_3).abs() < 1e-5, "f = {}", r.f);
         let want = [1.0, 4.742_999_6, 3.821_150_2, 1.379_408_3];
         for (a, b) in r.x.iter().zip(want) {
             assert!((a - b).abs() < 1e-4, "{:?}", r.x);
         }
+    }
+
+    /// Under argmin's `Executor` the sparse SQP makes the direct call's iterates, and its
+    /// observers see every iteration that solved a QP.
+    #[test]
+    fn hs71_under_argmin_executor_matches_the_direct_call() {
+        use crate::argmin_sqp::{ArgminSparseSqp, SqpIterState};
+        use argmin::core::observers::{Observe, ObserverMode};
+        use argmin::core::{Error, Executor, KV};
+        use std::sync::{Arc, Mutex};
+
+        struct Log(Arc<Mutex<Vec<f64>>>);
+        impl Observe<SqpIterState> for Log {
+            fn observe_iter(&mut self, _: &SqpIterState, kv: &KV) -> Result<(), Error> {
+                if let Some(f) = kv.get("f").and_then(|v| v.get_float()) {
+                    self.0.lock().unwrap().push(f);
+                }
+                Ok(())
+            }
+        }
+        let x0 = [1.0, 5.0, 5.0, 1.0];
+        let sqp = SparseSqp::default();
+        // the direct loop, logging what the observers should see
+        let mut state = sqp.init(&mut Hs71, &x0, None).unwrap();
+        let (mut direct_f, mut status) = (Vec::new(), SqpStatus::MaxIterations);
+        while state.iterations() < sqp.settings.max_iter {
+            let end = sqp.next_iter(&mut Hs71, &mut state);
+            direct_f.extend(state.take_iteration().map(|it| it.f));
+            if let Some(end) = end {
+                status = end;
+                break;
+            }
+        }
+        let direct = state.into_result(status);
+        assert_eq!(direct, SparseSqp::default().solve(&mut Hs71, &x0));
+        let log = Arc::new(Mutex::new(Vec::new()));
+        let run = Executor::new(Hs71, ArgminSparseSqp::new(SparseSqp::default()))
+            .configure(|s: SqpIterState| s.param(x0.to_vec()).max_iters(100))
+            .add_observer(Log(log.clone()), ObserverMode::Always)
+            .run()
+            .unwrap();
+        let result = run.solver.result().unwrap();
+        assert_eq!(result, direct, "the same iterates, result and counts");
+        assert!(!direct_f.is_empty());
+        assert_eq!(*log.lock().unwrap(), direct_f, "every iteration observed");
     }
 
     /// `x0 + x1 = 1` and `x0 + x1 = 3`: the linearisation is inconsistent.
@@ -1116,7 +1175,7 @@ mod tests {
 
     #[test]
     fn inconsistent_constraints_are_reported_not_converged() {
-        let r = SparseSqp::default().solve(&mut Inconsistent, &[0.0, 0.0], None);
+        let r = SparseSqp::default().solve(&mut Inconsistent, &[0.0, 0.0]);
         assert!(
             matches!(r.status, SqpStatus::Infeasible | SqpStatus::QpFailure(_)),
             "{:?}",
@@ -1180,7 +1239,7 @@ mod tests {
                 Ok(())
             }
         }
-        let r = SparseSqp::default().solve(&mut Bad, &[0.5], None);
+        let r = SparseSqp::default().solve(&mut Bad, &[0.5]);
         assert!(
             matches!(r.status, SqpStatus::EvaluationError(_)),
             "{:?}",

@@ -74,7 +74,8 @@ pub struct KktResiduals {
     pub complementarity: f64,
 }
 
-/// One line of the iteration log, passed to an [`Observer`].
+/// One line of the iteration log ([`SqpState::take_iteration`]; under argmin's `Executor`,
+/// the key-value store the observers get, [`crate::argmin_sqp`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Iteration {
     /// Iteration number (from 0).
@@ -91,18 +92,6 @@ pub struct Iteration {
     pub working: usize,
     /// Elastic mode was used.
     pub elastic: bool,
-}
-
-/// Receives every iteration (progress bars, logs, tests).
-pub trait Observer {
-    /// Called after each QP solve with the iterate's data.
-    fn observe(&mut self, it: &Iteration);
-}
-
-impl<F: FnMut(&Iteration)> Observer for F {
-    fn observe(&mut self, it: &Iteration) {
-        self(it)
-    }
 }
 
 /// The result of [`Sqp::solve`]: status, best iterate, residuals and counts.
@@ -137,7 +126,8 @@ pub struct SqpResult {
 /// Accepted step lengths below this count as short for [`SqpStatus::Stalled`].
 const STALL_ALPHA: f64 = 0.01;
 
-/// SQP settings (builder-style setters, like Clarabel's settings builder).
+/// SQP settings: a setter per field (builder style, like Clarabel's settings builder) and
+/// [`SqpSettings::validate`], which [`Sqp::init`] runs.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SqpSettings {
     /// Iteration limit.
@@ -194,20 +184,25 @@ impl SqpSettings {
         non_negative(OWNER, "stall_change", self.stall_change)
     }
 
-    /// Set the iteration limit.
-    pub fn max_iter(mut self, v: usize) -> Self {
-        self.max_iter = v;
-        self
-    }
-    /// Set the optimality tolerance.
-    pub fn tol(mut self, v: f64) -> Self {
-        self.tol = v;
-        self
-    }
-    /// Set the feasibility tolerance.
-    pub fn feas_tol(mut self, v: f64) -> Self {
-        self.feas_tol = v;
-        self
+    setters! {
+        /// Set the iteration limit.
+        max_iter: usize;
+        /// Set the optimality tolerance.
+        tol: f64;
+        /// Set the feasibility tolerance.
+        feas_tol: f64;
+        /// Set the Armijo constant.
+        armijo: f64;
+        /// Set the largest number of backtracking steps.
+        max_backtracks: usize;
+        /// Set the penalty of the elastic variable.
+        elastic_penalty: f64;
+        /// Set the stall window (0: never stop as stalled).
+        stall_window: usize;
+        /// Set the largest relative objective change over the stall window.
+        stall_change: f64;
+        /// Set the non-monotone line search's memory (0 or 1: monotone).
+        nonmonotone: usize;
     }
 }
 

@@ -6,6 +6,7 @@ use crate::plan::TransferSolution;
 use crate::transfer::{Transfer, TransferError};
 use flatness_core::Scalar;
 use nalgebra::Vector3;
+use solvers::argmin_sqp::SqpObservers;
 use solvers::NodeTrajectory;
 use solvers::{Collocation, OptimalControlProblem, Pseudospectral, SparseSqpSettings, SqpStatus};
 use std::time::Instant;
@@ -166,7 +167,14 @@ pub fn solve_reference(
     };
     let invalid = |e: solvers::SolverError| TransferError::Invalid(e.to_string());
     let r = ps
-        .solve_continued(&problem, tf0, &state, &control, s.coarse_nodes, None)
+        .solve_continued(
+            &problem,
+            tf0,
+            &state,
+            &control,
+            s.coarse_nodes,
+            &SqpObservers::new(),
+        )
         .map_err(invalid)?;
     Ok(ReferenceTransfer {
         status: r.status,

@@ -17,6 +17,7 @@ use flatness_core::integrate::{integrate, Tolerances};
 use flatness_core::{Scalar, Trajectory};
 use nalgebra::Vector3;
 use serde::Serialize;
+use solvers::argmin_sqp::SqpObservers;
 use solvers::NodeTrajectory;
 use solvers::{Collocation, OptimalControlProblem, Pseudospectral, SparseSqpSettings, SqpStatus};
 use std::time::Instant;
@@ -298,7 +299,14 @@ pub fn solve_reference(
     };
     let invalid = |e: solvers::SolverError| TransferError::Invalid(e.to_string());
     let r = ps
-        .solve_continued(&problem, tf0, &state, &control, s.coarse_nodes, None)
+        .solve_continued(
+            &problem,
+            tf0,
+            &state,
+            &control,
+            s.coarse_nodes,
+            &SqpObservers::new(),
+        )
         .map_err(invalid)?;
     Ok(ReferenceDocking {
         status: r.status,
