@@ -2,6 +2,11 @@
 //! `phi = f + mu (sum |c_eq| + sum max(0, -c_in))` with an Armijo test, and one
 //! second-order correction after a rejected full step (against the Maratos effect;
 //! Nocedal & Wright, Numerical Optimization, 2nd ed., Sec. 15.4 and 18.3).
+//!
+//! The penalty `mu` and the second-order step itself are each solver's: the dense SQP keeps
+//! `mu` above the largest QP multiplier and re-solves its dense QP, the sparse one takes the
+//! smallest `mu` that makes the step a descent direction (Nocedal & Wright, Eq. 18.36) and
+//! re-solves its factorised sparse QP.
 
 /// How the step length shrinks after a rejected trial.
 #[derive(Debug, Clone, Copy, PartialEq)]
