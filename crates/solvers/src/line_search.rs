@@ -14,7 +14,7 @@ pub(crate) enum Shrink {
     /// `alpha / 2`.
     Halve,
     /// The minimiser of the quadratic through `phi(0)`, `phi'(0)` and `phi(alpha)`,
-    /// safeguarded to `[alpha / 10, alpha / 2]` (Nocedal & Wright, Eq. 3.57).
+    /// safeguarded to `[alpha / 10, alpha / 2]` (Nocedal & Wright, Sec. 3.5).
     Interpolate,
 }
 
