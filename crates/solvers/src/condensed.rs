@@ -20,7 +20,7 @@ use crate::clarabel_qp::{solve_csc, CscSolution};
 use crate::SolverError;
 use clarabel::algebra::CscMatrix;
 use faer::linalg::solvers::{PartialPivLu, Solve};
-use faer::{Accum, Mat, Par};
+use faer::{Accum, Mat, MatRef, Par};
 
 /// Dependent variables and the equality rows that fix them (as many of each; the block of
 /// the constraint matrix they form must be nonsingular), given to
@@ -58,6 +58,17 @@ impl Condensing {
     }
 }
 
+/// The curvature [`CondensedQp::convexified`] adds along each equality row, relative to the
+/// largest entry of the condensed Hessian: enough to cover the negative curvature those rows
+/// remove from the step on the Tables 2-6 slews and the docking (10 left some uncovered, 100
+/// made the docking's QPs too ill-conditioned for the interior point, docs/reference.md).
+const AUGMENTATION: f64 = 30.0;
+
+/// The smallest eigenvalue [`CondensedQp::convexified`] leaves, relative to the largest
+/// entry of the condensed Hessian: smaller ones make the QPs so ill-conditioned that their
+/// multipliers, and with them the stationarity test, drown in round-off.
+const RELATIVE_FLOOR: f64 = 1e-6;
+
 /// Where a variable went: `Dep(i)` is `x_D[i]`, `Free(i)` is `z[i]`.
 #[derive(Clone, Copy)]
 enum Slot {
@@ -82,6 +93,8 @@ pub struct CondensedQp {
     a_od: Vec<(usize, usize, f64)>,
     reduced_p: CscMatrix<f64>,
     reduced_a: CscMatrix<f64>,
+    /// What [`CondensedQp::convexified`] added to the condensed Hessian (free x free).
+    shift: Option<Mat<f64>>,
 }
 
 impl CondensedQp {
@@ -124,6 +137,7 @@ impl CondensedQp {
         let mut cz = Mat::<f64>::zeros(nd, nf);
         let mut a_od = Vec::new();
         let mut a_of = Vec::new();
+
         for (j, &slot) in slots.iter().enumerate() {
             for idx in a.colptr[j]..a.colptr[j + 1] {
                 let (r, v) = (a.rowval[idx], a.nzval[idx]);
@@ -223,7 +237,152 @@ impl CondensedQp {
             a_od,
             reduced_p,
             reduced_a,
+            shift: None,
         })
+    }
+
+    /// The QP with its condensed Hessian `H` made positive definite where it matters least
+    /// for the step. `P` may be indefinite, as an exact Lagrangian Hessian is; condensed, only
+    /// its curvature along the dependent rows' null space is left. Then:
+    ///
+    /// 1. each remaining equality row `a` adds `gamma a a'` (an augmented Lagrangian term:
+    ///    on the QP's feasible set `a'd` is fixed, so the minimiser does not change), with
+    ///    `gamma = 30 max|H_ij| / |a|^2`;
+    /// 2. the free variables split into `I` and the variables `A` at an active bound
+    ///    (`at_bound`, the full QP's variable indices, from the previous QP): `H_II` gets its
+    ///    eigenvalues raised to at least `f = max(floor, 1e-6 max|H_ij|)`, and `H_AA` becomes
+    ///    `H_AI H_II^-1 H_IA + S'`, where `S'` is the Schur complement
+    ///    `H_AA - H_AI H_II^-1 H_IA` with its eigenvalues raised to at least `f`.
+    ///
+    /// Where `H_II` is positive definite and the active set is right, the QP's step is that
+    /// of the exact Hessian: the variables at their bounds stay there, and the others see
+    /// the exact curvature (a Newton step on the active set). The QP solved is that of
+    /// `P + E`, `E` the change on the free block alone, so the multipliers of the rows `R`
+    /// still follow from `P`.
+    pub fn convexified(mut self, floor: f64, at_bound: &[usize]) -> Result<Self, SolverError> {
+        let nf = self.reduced_p.n;
+        let rp = &self.reduced_p;
+        let mut h = Mat::<f64>::zeros(nf, nf);
+        for j in 0..nf {
+            for idx in rp.colptr[j]..rp.colptr[j + 1] {
+                let (i, v) = (rp.rowval[idx], rp.nzval[idx]);
+                h[(i, j)] = v;
+                h[(j, i)] = v;
+            }
+        }
+        let original = h.clone();
+        // 1. the equality rows of the condensed QP, augmented
+        let hmax = (0..nf)
+            .flat_map(|j| (0..nf).map(move |i| (i, j)))
+            .fold(0.0f64, |a, (i, j)| a.max(h[(i, j)].abs()));
+        let m_eq_r = self.m_eq - self.dep_rows.len();
+        let ra = &self.reduced_a;
+        let mut rows = Mat::<f64>::zeros(m_eq_r, nf);
+        for j in 0..nf {
+            for idx in ra.colptr[j]..ra.colptr[j + 1] {
+                if ra.rowval[idx] < m_eq_r {
+                    rows[(ra.rowval[idx], j)] += ra.nzval[idx];
+                }
+            }
+        }
+        for r in 0..m_eq_r {
+            let nn: f64 = (0..nf).map(|j| rows[(r, j)] * rows[(r, j)]).sum();
+            if nn > 0.0 {
+                let row = rows.row(r).transpose().to_owned();
+                faer::linalg::matmul::matmul(
+                    h.as_mut(),
+                    Accum::Add,
+                    row.as_mat(),
+                    row.as_mat().transpose(),
+                    AUGMENTATION * hmax / nn,
+                    Par::Seq,
+                );
+            }
+        }
+        let floor = floor.max(RELATIVE_FLOOR * hmax);
+        // 2. the split into I and A
+        let mut is_bound = vec![false; nf];
+        for &v in at_bound {
+            if let Some(Slot::Free(f)) = self.slots.get(v) {
+                is_bound[*f] = true;
+            }
+        }
+        let (ii, aa): (Vec<usize>, Vec<usize>) = (0..nf).partition(|&f| !is_bound[f]);
+        let sub = |m: &Mat<f64>, r: &[usize], c: &[usize]| {
+            Mat::<f64>::from_fn(r.len(), c.len(), |i, j| m[(r[i], c[j])])
+        };
+        let hia = sub(&h, &ii, &aa);
+        // L = H_II'^-1 H_IA, and H_AI L
+        let (hii, l) = raised(&sub(&h, &ii, &ii), floor, &hia)?;
+        let mut hal = Mat::<f64>::zeros(aa.len(), aa.len());
+        faer::linalg::matmul::matmul(
+            hal.as_mut(),
+            Accum::Replace,
+            hia.as_ref().transpose(),
+            l.as_ref(),
+            1.0,
+            Par::Seq,
+        );
+        let schur = Mat::<f64>::from_fn(aa.len(), aa.len(), |i, j| {
+            h[(aa[i], aa[j])] - 0.5 * (hal[(i, j)] + hal[(j, i)])
+        });
+        let (schur, _) = raised(&schur, floor, &Mat::zeros(aa.len(), 0))?;
+        if let Some(hii) = hii {
+            for (a, &i) in ii.iter().enumerate() {
+                for (b, &j) in ii.iter().enumerate() {
+                    h[(i, j)] = hii[(a, b)];
+                }
+            }
+        }
+        if let Some(schur) = schur {
+            for a in 0..aa.len() {
+                for b in 0..aa.len() {
+                    h[(aa[a], aa[b])] = 0.5 * (hal[(a, b)] + hal[(b, a)]) + schur[(a, b)];
+                }
+            }
+        }
+        let e = Mat::<f64>::from_fn(nf, nf, |i, j| h[(i, j)] - original[(i, j)]);
+        let mut nzval = Vec::with_capacity(rp.nzval.len());
+        for j in 0..nf {
+            for idx in rp.colptr[j]..rp.colptr[j + 1] {
+                let i = rp.rowval[idx];
+                nzval.push(0.5 * (h[(i, j)] + h[(j, i)]));
+            }
+        }
+        self.reduced_p = CscMatrix::new(nf, nf, rp.colptr.clone(), rp.rowval.clone(), nzval);
+        self.shift = Some(e);
+        Ok(self)
+    }
+
+    /// `d' (P + E) d`: the curvature of the QP solved along a full-space step `d` (`E` from
+    /// [`CondensedQp::convexified`], zero otherwise).
+    pub fn curvature(&self, d: &[f64]) -> f64 {
+        let nd = self.dep_rows.len();
+        let mut pd = vec![0.0; self.n];
+        self.sym_times(|j| d[j], &mut pd);
+        let mut c: f64 = self
+            .slots
+            .iter()
+            .enumerate()
+            .map(|(i, &s)| d[i] * pd[position(s, nd)])
+            .sum();
+        if let Some(e) = &self.shift {
+            let z: Vec<f64> = (0..self.n)
+                .filter_map(|i| match self.slots[i] {
+                    Slot::Free(f) => Some((f, d[i])),
+                    Slot::Dep(_) => None,
+                })
+                .fold(vec![0.0; e.nrows()], |mut z, (f, v)| {
+                    z[f] = v;
+                    z
+                });
+            for j in 0..z.len() {
+                for i in 0..z.len() {
+                    c += z[i] * e[(i, j)] * z[j];
+                }
+            }
+        }
+        c
     }
 
     /// Solve the condensed QP for gradient `q` and right-hand side `b` and expand the
@@ -329,6 +488,45 @@ impl CondensedQp {
     }
 }
 
+/// A symmetric matrix with its eigenvalues raised to at least `floor` (`None`: it already
+/// has them, which one Cholesky factorisation of `m - floor I` shows), and `m'^-1 b` for
+/// the matrix `m'` returned (or `m` itself).
+fn raised(
+    m: &Mat<f64>,
+    floor: f64,
+    b: &Mat<f64>,
+) -> Result<(Option<Mat<f64>>, Mat<f64>), SolverError> {
+    let n = m.nrows();
+    if n == 0 {
+        return Ok((None, Mat::zeros(0, b.ncols())));
+    }
+    let shifted = Mat::<f64>::from_fn(n, n, |i, j| m[(i, j)] - if i == j { floor } else { 0.0 });
+    if shifted.llt(faer::Side::Lower).is_ok() {
+        if let Ok(llt) = m.llt(faer::Side::Lower) {
+            let mut x = b.clone();
+            llt.solve_in_place(x.as_mut());
+            return Ok((None, x));
+        }
+    }
+    let evd = m
+        .self_adjoint_eigen(faer::Side::Lower)
+        .map_err(|e| SolverError::QpFailed(format!("condensed Hessian: {e:?}")))?;
+    let (u, s) = (evd.U(), evd.S().column_vector());
+    let d: Vec<f64> = (0..n).map(|k| s[k].max(floor)).collect();
+    let product = |left: MatRef<'_, f64>, right: MatRef<'_, f64>| {
+        let mut out = Mat::<f64>::zeros(left.nrows(), right.ncols());
+        faer::linalg::matmul::matmul(out.as_mut(), Accum::Replace, left, right, 1.0, Par::Seq);
+        out
+    };
+    let ud = Mat::<f64>::from_fn(n, n, |i, k| u[(i, k)] * d[k]);
+    let ui = Mat::<f64>::from_fn(n, n, |i, k| u[(i, k)] / d[k]);
+    let utb = product(u.transpose(), b.as_ref());
+    Ok((
+        Some(product(ud.as_ref(), u.transpose())),
+        product(ui.as_ref(), utb.as_ref()),
+    ))
+}
+
 /// Index in a vector ordered `[dependent..., free...]`.
 fn position(s: Slot, nd: usize) -> usize {
     match s {
@@ -428,6 +626,54 @@ mod tests {
             }
             state_bound = Some(-(full.x[3] + 0.01));
         }
+    }
+
+    /// An indefinite Hessian whose negative curvature lies along a variable at its bound:
+    /// the convexified QP keeps that variable at the bound and takes the exact Newton step
+    /// in the other, and its Hessian is positive definite.
+    #[test]
+    fn convexified_keeps_the_exact_step_off_the_active_bounds() {
+        // x0 dependent (row 0: x0 - z1 = 0), free z1, z2 in [-1, 1]; the condensed Hessian
+        // is [[2, 1], [1, -3]] (P = diag(1, 1, -3) plus P_12 = 1), q = (0, 0.4, -1)
+        let mut h = DMatrix::<f64>::zeros(3, 3);
+        h[(0, 0)] = 1.0;
+        h[(1, 1)] = 1.0;
+        h[(2, 2)] = -3.0;
+        h[(1, 2)] = 1.0;
+        h[(2, 1)] = 1.0;
+        let p = dense_to_csc(&h, true);
+        let q = [0.0, 0.4, -1.0];
+        let mut a = DMatrix::<f64>::zeros(3, 3);
+        a[(0, 0)] = 1.0;
+        a[(0, 1)] = -1.0;
+        a[(1, 2)] = 1.0; // z2 <= 1
+        a[(2, 2)] = -1.0; // -z2 <= 1
+        let b = [0.0, 1.0, 1.0];
+        let ac = dense_to_csc(&a, false);
+        let cond = Condensing {
+            variables: vec![0],
+            rows: vec![0],
+        };
+        let cq = CondensedQp::new(&p, &ac, 1, &cond)
+            .unwrap()
+            .convexified(1e-8, &[2])
+            .unwrap();
+        let sol = cq.solve(&q, &b, None).unwrap();
+        // on the active set z2 = 1 the exact step is 2 z1 + 1 + 0.4 = 0
+        assert!((sol.x[2] - 1.0).abs() < 1e-7, "{:?}", sol.x);
+        assert!((sol.x[1] + 0.7).abs() < 1e-7, "{:?}", sol.x);
+        assert!((sol.x[0] - sol.x[1]).abs() < 1e-7, "{:?}", sol.x);
+        // the QP solved is convex on the dependent rows' null space (d0 = d1)
+        for (u, v) in [(1.0, 0.0), (0.0, 1.0), (1.0, -1.0), (0.3, 2.0), (-2.0, 0.7)] {
+            assert!(cq.curvature(&[u, u, v]) > 0.0, "({u}, {v})");
+        }
+        // the exact Hessian curves down along z2
+        assert!(
+            CondensedQp::new(&p, &ac, 1, &cond)
+                .unwrap()
+                .curvature(&[0.0, 0.0, 1.0])
+                < 0.0
+        );
     }
 
     #[test]

@@ -1259,8 +1259,11 @@ mod tests {
         }
     }
 
+    /// The two QP paths differ in their Hessian's convexification (the condensed QP keeps the
+    /// exact curvature off the active bounds, the whole QP clamps each block), not in the
+    /// solution they reach.
     #[test]
-    fn condensed_and_whole_qps_take_the_same_sqp_path() {
+    fn condensed_and_whole_qps_reach_the_same_optimum() {
         for col in [Collocation::Gauss, Collocation::Radau] {
             let run = |condense: bool| {
                 let ps = Pseudospectral {
@@ -1279,8 +1282,11 @@ mod tests {
             };
             let (c, w) = (run(true), run(false));
             assert!(c.status.is_converged() && w.status.is_converged());
-            assert_eq!(c.iterations, w.iterations, "{col:?}");
             assert!((c.tf - w.tf).abs() < 1e-8, "{col:?}: {} vs {}", c.tf, w.tf);
+            let (cs, ws) = (&c.trajectory.node_states, &w.trajectory.node_states);
+            for (a, b) in cs.iter().flatten().zip(ws.iter().flatten()) {
+                assert!((a - b).abs() < 1e-6, "{col:?}: states {a} vs {b}");
+            }
         }
     }
 

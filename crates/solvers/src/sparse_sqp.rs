@@ -1,10 +1,14 @@
 //! A line-search SQP method for large sparse NLPs (direct transcriptions), with Clarabel's
 //! sparse interior point solving the QP subproblems.
 //!
-//! The problem gives its Lagrangian Hessian as a sum of small dense *element* blocks
-//! (one per collocation node, say), `H = sum_b E_b H_b E_b'`. Each block is projected on
-//! the positive semidefinite cone (eigenvalues clamped at zero) before it is scattered, so
-//! the assembled QP Hessian is PSD by construction and Clarabel accepts it; a proximal
+//! The problem gives its exact Lagrangian Hessian as a sum of small dense *element* blocks
+//! (one per collocation node, say), `H = sum_b E_b H_b E_b'`, and Clarabel needs a convex
+//! QP. Condensed (below), the exact blocks are assembled and condensed, and the condensed
+//! Hessian is made positive definite off the previous QP's active bounds only
+//! ([`CondensedQp::convexified`]), so a step on the right active set is the exact Newton
+//! step; a whole QP takes each block projected on the positive semidefinite cone
+//! (eigenvalues clamped at zero) before it is scattered, which drops the curvature that
+//! couples the variables of a block (a thrust turned by the attitude, say). A proximal
 //! term `rho I` (adapted from the line search, like a Levenberg-Marquardt parameter) keeps
 //! early steps short where the model is poor and vanishes near the solution. Steps are
 //! accepted by backtracking on the l1 merit function, with one second-order correction
@@ -272,8 +276,15 @@ impl Structure {
         self.blocks.iter().map(|b| b.len() * b.len()).sum()
     }
 
-    /// The PSD QP Hessian: clamped blocks plus `rho I`.
-    fn hessian(&self, values: &[f64], rho: f64) -> CscMatrix<f64> {
+    /// The QP Hessian: the blocks (each clamped to be PSD when `psd`) plus `rho I`.
+    fn hessian(&self, values: &[f64], rho: f64, psd: bool) -> CscMatrix<f64> {
+        let n = self.dims.n;
+        if !psd {
+            let mut v = Vec::with_capacity(self.hess_src.len() + n);
+            v.extend(self.hess_src.iter().map(|&s| values[s]));
+            v.extend(std::iter::repeat_n(rho, n));
+            return self.hess.matrix(&v);
+        }
         let mut clamped = vec![0.0; values.len()];
         let mut off = 0;
         for b in &self.blocks {
@@ -292,7 +303,6 @@ impl Structure {
             }
             off += nb * nb;
         }
-        let n = self.dims.n;
         let mut v = Vec::with_capacity(self.hess_src.len() + n);
         v.extend(self.hess_src.iter().map(|&s| clamped[s]));
         v.extend(std::iter::repeat_n(rho, n));
@@ -556,7 +566,7 @@ impl SparseSqp {
             .as_ref()
             .filter(|_| st.structure.condensing.is_none());
         let guessed = guessed.and_then(|act: &Vec<usize>| {
-            let hmat = st.structure.hessian(&st.hv, st.rho);
+            let hmat = st.structure.hessian(&st.hv, st.rho, true);
             let b = rhs(&st.pt, None);
             solve_csc_active(&hmat, &st.g, &amat, &b, me, act, ACTIVE_SET_TOL).map(|v| (hmat, v))
         });
@@ -564,7 +574,14 @@ impl SparseSqp {
             (Qp::Full(hmat), v)
         } else {
             loop {
-                let qp = Qp::new(&st.structure, st.structure.hessian(&st.hv, st.rho), &amat);
+                let at_bound: Vec<usize> = st
+                    .active
+                    .iter()
+                    .flatten()
+                    .filter(|&&r| r >= mi)
+                    .map(|&r| st.structure.bound_rows[r - mi].0)
+                    .collect();
+                let qp = Qp::new(&st.structure, &st.hv, st.rho, &amat, &at_bound);
                 match qp.solve(&st.g, &amat, &rhs(&st.pt, None), me, s.qp_max_iter) {
                     Ok(v) => break (qp, v),
                     Err(SolverError::QpInfeasible) => {
@@ -646,19 +663,7 @@ impl SparseSqp {
         // each iteration (not only increased) so early multiplier spikes do not
         // freeze the steps.
         let gd: f64 = st.g.iter().zip(&dvec).map(|(a, b)| a * b).sum();
-        let mut pd = vec![0.0; n];
-        let hmat = qp.hessian();
-        crate::sparse::add_times(hmat, &dvec, &mut pd);
-        // hmat stores the upper triangle: add the strictly lower part
-        let diag_free: f64 = (0..n)
-            .map(|j| {
-                (hmat.colptr[j]..hmat.colptr[j + 1])
-                    .filter(|&k| hmat.rowval[k] != j)
-                    .map(|k| hmat.nzval[k] * dvec[hmat.rowval[k]] * dvec[j])
-                    .sum::<f64>()
-            })
-            .sum();
-        let dpd = pd.iter().zip(&dvec).map(|(a, b)| a * b).sum::<f64>() + diag_free;
+        let dpd = qp.curvature(&dvec);
         let v1 = st.pt.viol1();
         if v1 > 0.0 {
             let need = (gd + 0.5 * dpd.max(0.0)) / (0.5 * v1);
@@ -894,21 +899,47 @@ enum Qp {
 }
 
 impl Qp {
-    fn new(structure: &Structure, hmat: CscMatrix<f64>, amat: &CscMatrix<f64>) -> Self {
-        match &structure.condensing {
-            Some(c) => match CondensedQp::new(&hmat, amat, structure.dims.m_eq, c) {
-                Ok(cq) => Qp::Condensed(Box::new(cq)),
-                // a singular dependent block: the whole QP
-                Err(_) => Qp::Full(hmat),
-            },
-            None => Qp::Full(hmat),
+    /// The QP of Hessian blocks `values` and proximal weight `rho`. Condensed, the exact
+    /// blocks are condensed and the condensed Hessian is made positive definite (its
+    /// eigenvalues at least `rho`): the curvature that couples states and controls (the
+    /// thrust turned by the attitude, say) survives, where clamping each block first
+    /// would drop it. The whole QP takes the blocks clamped one by one.
+    fn new(
+        structure: &Structure,
+        values: &[f64],
+        rho: f64,
+        amat: &CscMatrix<f64>,
+        at_bound: &[usize],
+    ) -> Self {
+        let condensed = structure.condensing.as_ref().and_then(|c| {
+            let exact = structure.hessian(values, rho, false);
+            CondensedQp::new(&exact, amat, structure.dims.m_eq, c)
+                .and_then(|cq| cq.convexified(rho, at_bound))
+                .ok()
+        });
+        match condensed {
+            Some(cq) => Qp::Condensed(Box::new(cq)),
+            // no condensing, or a singular dependent block: the whole QP
+            None => Qp::Full(structure.hessian(values, rho, true)),
         }
     }
 
-    fn hessian(&self) -> &CscMatrix<f64> {
+    /// `d' H d` for the Hessian `H` of the QP solved.
+    fn curvature(&self, d: &[f64]) -> f64 {
         match self {
-            Qp::Full(h) => h,
-            Qp::Condensed(c) => c.hessian(),
+            Qp::Full(h) => {
+                // h stores the upper triangle
+                let mut c = 0.0;
+                for j in 0..h.n {
+                    for k in h.colptr[j]..h.colptr[j + 1] {
+                        let i = h.rowval[k];
+                        let v = h.nzval[k] * d[i] * d[j];
+                        c += if i == j { v } else { 2.0 * v };
+                    }
+                }
+                c
+            }
+            Qp::Condensed(c) => c.curvature(d),
         }
     }
 
