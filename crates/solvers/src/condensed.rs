@@ -95,6 +95,9 @@ pub struct CondensedQp {
     reduced_a: CscMatrix<f64>,
     /// What [`CondensedQp::convexified`] added to the condensed Hessian (free x free).
     shift: Option<Mat<f64>>,
+    /// The equality rows of the condensed QP that [`CondensedQp::convexified`] augmented, and
+    /// their weights `gamma` (their multipliers are corrected by `gamma a'z`).
+    augmented: Vec<(usize, f64)>,
 }
 
 impl CondensedQp {
@@ -238,6 +241,7 @@ impl CondensedQp {
             reduced_p,
             reduced_a,
             shift: None,
+            augmented: Vec::new(),
         })
     }
 
@@ -246,7 +250,8 @@ impl CondensedQp {
     /// its curvature along the dependent rows' null space is left. Then:
     ///
     /// 1. each remaining equality row `a` adds `gamma a a'` (an augmented Lagrangian term:
-    ///    on the QP's feasible set `a'd` is fixed, so the minimiser does not change), with
+    ///    on the QP's feasible set `a'd` is fixed, so the minimiser does not change, and the
+    ///    row's multiplier is returned corrected by `gamma a'd`), with
     ///    `gamma = 30 max|H_ij| / |a|^2`;
     /// 2. the free variables split into `I` and the variables `A` at an active bound
     ///    (`at_bound`, the full QP's variable indices, from the previous QP): `H_II` gets its
@@ -285,16 +290,19 @@ impl CondensedQp {
                 }
             }
         }
+        let mut augmented = Vec::with_capacity(m_eq_r);
         for r in 0..m_eq_r {
             let nn: f64 = (0..nf).map(|j| rows[(r, j)] * rows[(r, j)]).sum();
             if nn > 0.0 {
+                let gamma = AUGMENTATION * hmax / nn;
+                augmented.push((r, gamma));
                 let row = rows.row(r).transpose().to_owned();
                 faer::linalg::matmul::matmul(
                     h.as_mut(),
                     Accum::Add,
                     row.as_mat(),
                     row.as_mat().transpose(),
-                    AUGMENTATION * hmax / nn,
+                    gamma,
                     Par::Seq,
                 );
             }
@@ -351,6 +359,7 @@ impl CondensedQp {
         }
         self.reduced_p = CscMatrix::new(nf, nf, rp.colptr.clone(), rp.rowval.clone(), nzval);
         self.shift = Some(e);
+        self.augmented = augmented;
         Ok(self)
     }
 
@@ -430,12 +439,23 @@ impl CondensedQp {
             };
         }
         // Clarabel's duals of the other rows, then z_R = -C^-T ((P x + q)_D + A[O,D]' z_O)
-        let z_o: Vec<f64> = sol
+        let mut z_o: Vec<f64> = sol
             .y_eq
             .iter()
             .map(|v| -v)
             .chain(sol.y_in.iter().copied())
             .collect();
+        // an augmented row's term gamma a a' moved gamma a (a'z) from its multiplier into
+        // the Hessian: P z + q + A' y = 0 for the QP without it needs y_r + gamma a'z
+        for &(o, gamma) in &self.augmented {
+            let ra = &self.reduced_a;
+            let az: f64 = (0..nf)
+                .flat_map(|j| (ra.colptr[j]..ra.colptr[j + 1]).map(move |idx| (j, idx)))
+                .filter(|&(_, idx)| ra.rowval[idx] == o)
+                .map(|(j, idx)| ra.nzval[idx] * sol.x[j])
+                .sum();
+            z_o[o] += gamma * az;
+        }
         let mut r = vec![0.0; n];
         for (i, slot) in self.slots.iter().enumerate() {
             r[position(*slot, nd)] = q[i];
@@ -609,6 +629,29 @@ mod tests {
                 rows: vec![0, 1, 2, 3],
             };
             let cq = CondensedQp::new(&p, &ac, 5, &cond).unwrap();
+            // convexified (P is positive definite: only the final row's augmentation), the
+            // same solution and, corrected for the augmentation, the same multipliers
+            let cx = CondensedQp::new(&p, &ac, 5, &cond)
+                .unwrap()
+                .convexified(1e-12, &[])
+                .unwrap();
+            let cv = cx.solve(&q, &b, None).unwrap();
+            for (u, v) in full.x.iter().zip(&cv.x) {
+                assert!(
+                    (u - v).abs() < 1e-6,
+                    "convexified x {:?} vs {:?}",
+                    full.x,
+                    cv.x
+                );
+            }
+            for (u, v) in full.y_eq.iter().zip(&cv.y_eq) {
+                assert!(
+                    (u - v).abs() < 1e-6,
+                    "convexified y_eq {:?} vs {:?}",
+                    full.y_eq,
+                    cv.y_eq
+                );
+            }
             let c = cq.solve(&q, &b, None).unwrap();
             // some bound must be active for the test to mean something
             assert!(full.y_in.iter().any(|&z| z > 1e-3), "{:?}", full.y_in);
