@@ -95,9 +95,9 @@ pub struct CondensedQp {
     reduced_a: CscMatrix<f64>,
     /// What [`CondensedQp::convexified`] added to the condensed Hessian (free x free).
     shift: Option<Mat<f64>>,
-    /// The equality rows of the condensed QP that [`CondensedQp::convexified`] augmented, and
-    /// their weights `gamma` (their multipliers are corrected by `gamma a'z`).
-    augmented: Vec<(usize, f64)>,
+    /// The equality rows of the condensed QP that [`CondensedQp::convexified`] augmented:
+    /// (row, `gamma`, the row `a`); their multipliers are corrected by `gamma a'z`.
+    augmented: Vec<(usize, f64, Vec<f64>)>,
 }
 
 impl CondensedQp {
@@ -295,8 +295,8 @@ impl CondensedQp {
             let nn: f64 = (0..nf).map(|j| rows[(r, j)] * rows[(r, j)]).sum();
             if nn > 0.0 {
                 let gamma = AUGMENTATION * hmax / nn;
-                augmented.push((r, gamma));
                 let row = rows.row(r).transpose().to_owned();
+                augmented.push((r, gamma, (0..nf).map(|j| row[j]).collect()));
                 faer::linalg::matmul::matmul(
                     h.as_mut(),
                     Accum::Add,
@@ -376,15 +376,12 @@ impl CondensedQp {
             .map(|(i, &s)| d[i] * pd[position(s, nd)])
             .sum();
         if let Some(e) = &self.shift {
-            let z: Vec<f64> = (0..self.n)
-                .filter_map(|i| match self.slots[i] {
-                    Slot::Free(f) => Some((f, d[i])),
-                    Slot::Dep(_) => None,
-                })
-                .fold(vec![0.0; e.nrows()], |mut z, (f, v)| {
-                    z[f] = v;
-                    z
-                });
+            let mut z = vec![0.0; e.nrows()];
+            for (i, &s) in self.slots.iter().enumerate() {
+                if let Slot::Free(f) = s {
+                    z[f] = d[i];
+                }
+            }
             for j in 0..z.len() {
                 for i in 0..z.len() {
                     c += z[i] * e[(i, j)] * z[j];
@@ -447,14 +444,9 @@ impl CondensedQp {
             .collect();
         // an augmented row's term gamma a a' moved gamma a (a'z) from its multiplier into
         // the Hessian: P z + q + A' y = 0 for the QP without it needs y_r + gamma a'z
-        for &(o, gamma) in &self.augmented {
-            let ra = &self.reduced_a;
-            let az: f64 = (0..nf)
-                .flat_map(|j| (ra.colptr[j]..ra.colptr[j + 1]).map(move |idx| (j, idx)))
-                .filter(|&(_, idx)| ra.rowval[idx] == o)
-                .map(|(j, idx)| ra.nzval[idx] * sol.x[j])
-                .sum();
-            z_o[o] += gamma * az;
+        for (o, gamma, a) in &self.augmented {
+            let az: f64 = a.iter().zip(&sol.x).map(|(u, v)| u * v).sum();
+            z_o[*o] += gamma * az;
         }
         let mut r = vec![0.0; n];
         for (i, slot) in self.slots.iter().enumerate() {
@@ -484,11 +476,6 @@ impl CondensedQp {
             y_in: z[self.m_eq..].to_vec(),
             iterations: sol.iterations,
         })
-    }
-
-    /// The full QP's Hessian (upper triangle).
-    pub fn hessian(&self) -> &CscMatrix<f64> {
-        &self.p
     }
 
     /// `out[position(slot(i))] += sum_j P_sym[i][j] x(j)` over the stored upper triangle.
