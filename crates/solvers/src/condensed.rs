@@ -58,16 +58,22 @@ impl Condensing {
     }
 }
 
-/// The curvature [`CondensedQp::convexified`] adds along each equality row, relative to the
-/// largest entry of the condensed Hessian: enough to cover the negative curvature those rows
-/// remove from the step on the Tables 2-6 slews and the docking (10 left some uncovered, 100
-/// made the docking's QPs too ill-conditioned for the interior point, docs/reference.md).
+/// The curvature [`CondensedQp::convexified`] adds along each equality row and active
+/// inequality row, relative to the largest entry of the condensed Hessian: enough to cover
+/// the negative curvature those rows remove from the step on the Tables 2-6 slews and the
+/// docking (10 left some uncovered, 100 made the docking's QPs too ill-conditioned for the
+/// interior point, docs/reference.md).
 const AUGMENTATION: f64 = 30.0;
 
 /// The smallest eigenvalue [`CondensedQp::convexified`] leaves, relative to the largest
-/// entry of the condensed Hessian: smaller ones make the QPs so ill-conditioned that their
-/// multipliers, and with them the stationarity test, drown in round-off.
-const RELATIVE_FLOOR: f64 = 1e-6;
+/// entry of the condensed Hessian. Raising a positive but small curvature slows the SQP to
+/// linear convergence: with 1e-6 the docking reference's free controls had curvatures near
+/// 3e-7 raised fivefold, and its iterations contracted by only 0.8 each (docs/reference.md).
+const RELATIVE_FLOOR: f64 = 1e-8;
+
+/// Relative slack below which an augmented inequality row counts as holding with equality
+/// in the condensed QP's solution (its multiplier then corrected).
+const ACTIVE_SLACK: f64 = 1e-7;
 
 /// Where a variable went: `Dep(i)` is `x_D[i]`, `Free(i)` is `z[i]`.
 #[derive(Clone, Copy)]
@@ -95,8 +101,8 @@ pub struct CondensedQp {
     reduced_a: CscMatrix<f64>,
     /// What [`CondensedQp::convexified`] added to the condensed Hessian (free x free).
     shift: Option<Mat<f64>>,
-    /// The equality rows of the condensed QP that [`CondensedQp::convexified`] augmented:
-    /// (row, `gamma`, the row `a`); their multipliers are corrected by `gamma a'z`.
+    /// The rows of the condensed QP that [`CondensedQp::convexified`] augmented: (row,
+    /// `gamma`, the row `a`); their multipliers are corrected by `gamma (a'z - b)`.
     augmented: Vec<(usize, f64, Vec<f64>)>,
 }
 
@@ -249,13 +255,15 @@ impl CondensedQp {
     /// for the step. `P` may be indefinite, as an exact Lagrangian Hessian is; condensed, only
     /// its curvature along the dependent rows' null space is left. Then:
     ///
-    /// 1. each remaining equality row `a` adds `gamma a a'` (an augmented Lagrangian term:
-    ///    on the QP's feasible set `a'd` is fixed, so the minimiser does not change, and the
-    ///    row's multiplier is returned corrected by `gamma a'd`), with
+    /// 1. each remaining equality row `a'd = b`, and each inequality row `a'd <= b` in
+    ///    `active_rows` (the full QP's row indices, from the previous QP), adds
+    ///    `gamma (a'd - b)^2 / 2` (an augmented Lagrangian term: zero wherever the row holds
+    ///    with equality, so the minimiser on that face does not change, and the row's
+    ///    multiplier is returned corrected by `gamma (a'd - b)`), with
     ///    `gamma = 30 max|H_ij| / |a|^2`;
     /// 2. the free variables split into `I` and the variables `A` at an active bound
     ///    (`at_bound`, the full QP's variable indices, from the previous QP): `H_II` gets its
-    ///    eigenvalues raised to at least `f = max(floor, 1e-6 max|H_ij|)`, and `H_AA` becomes
+    ///    eigenvalues raised to at least `f = max(floor, 1e-8 max|H_ij|)`, and `H_AA` becomes
     ///    `H_AI H_II^-1 H_IA + S'`, where `S'` is the Schur complement
     ///    `H_AA - H_AI H_II^-1 H_IA` with its eigenvalues raised to at least `f`.
     ///
@@ -264,7 +272,12 @@ impl CondensedQp {
     /// the exact curvature (a Newton step on the active set). The QP solved is that of
     /// `P + E`, `E` the change on the free block alone, so the multipliers of the rows `R`
     /// still follow from `P`.
-    pub fn convexified(mut self, floor: f64, at_bound: &[usize]) -> Result<Self, SolverError> {
+    pub fn convexified(
+        mut self,
+        floor: f64,
+        at_bound: &[usize],
+        active_rows: &[usize],
+    ) -> Result<Self, SolverError> {
         let nf = self.reduced_p.n;
         let rp = &self.reduced_p;
         let mut h = Mat::<f64>::zeros(nf, nf);
@@ -276,27 +289,43 @@ impl CondensedQp {
             }
         }
         let original = h.clone();
-        // 1. the equality rows of the condensed QP, augmented
+        // 1. the equality rows of the condensed QP and the active inequality rows, augmented
         let hmax = (0..nf)
             .flat_map(|j| (0..nf).map(move |i| (i, j)))
             .fold(0.0f64, |a, (i, j)| a.max(h[(i, j)].abs()));
         let m_eq_r = self.m_eq - self.dep_rows.len();
-        let ra = &self.reduced_a;
-        let mut rows = Mat::<f64>::zeros(m_eq_r, nf);
-        for j in 0..nf {
-            for idx in ra.colptr[j]..ra.colptr[j + 1] {
-                if ra.rowval[idx] < m_eq_r {
-                    rows[(ra.rowval[idx], j)] += ra.nzval[idx];
+        let mut chosen: Vec<usize> = (0..m_eq_r).collect();
+        for &r in active_rows {
+            // (the other rows keep the full QP's order, the equality rows first)
+            if let Ok(o) = self.other_rows.binary_search(&r) {
+                if o >= m_eq_r {
+                    chosen.push(o);
                 }
             }
         }
-        let mut augmented = Vec::with_capacity(m_eq_r);
-        for r in 0..m_eq_r {
-            let nn: f64 = (0..nf).map(|j| rows[(r, j)] * rows[(r, j)]).sum();
+        chosen.sort_unstable();
+        chosen.dedup();
+        let ra = &self.reduced_a;
+        let mut slot = vec![usize::MAX; ra.m];
+        for (k, &o) in chosen.iter().enumerate() {
+            slot[o] = k;
+        }
+        let mut rows = Mat::<f64>::zeros(chosen.len(), nf);
+        for j in 0..nf {
+            for idx in ra.colptr[j]..ra.colptr[j + 1] {
+                let k = slot[ra.rowval[idx]];
+                if k != usize::MAX {
+                    rows[(k, j)] += ra.nzval[idx];
+                }
+            }
+        }
+        let mut augmented = Vec::with_capacity(chosen.len());
+        for (k, &o) in chosen.iter().enumerate() {
+            let nn: f64 = (0..nf).map(|j| rows[(k, j)] * rows[(k, j)]).sum();
             if nn > 0.0 {
                 let gamma = AUGMENTATION * hmax / nn;
-                let row = rows.row(r).transpose().to_owned();
-                augmented.push((r, gamma, (0..nf).map(|j| row[j]).collect()));
+                let row = rows.row(k).transpose().to_owned();
+                augmented.push((o, gamma, (0..nf).map(|j| row[j]).collect()));
                 faer::linalg::matmul::matmul(
                     h.as_mut(),
                     Accum::Add,
@@ -426,6 +455,13 @@ impl CondensedQp {
             br[o] -= val * p0[d];
         }
         let m_eq_r = self.m_eq - nd;
+        // an augmented row's term is 1/2 gamma (a'z - b)^2: zero where the row holds with
+        // equality, so its gradient part -gamma b a joins q
+        for (o, gamma, a) in &self.augmented {
+            for (qf, af) in qr.iter_mut().zip(a) {
+                *qf -= gamma * br[*o] * af;
+            }
+        }
         let sol = solve_csc(&self.reduced_p, &qr, &self.reduced_a, &br, m_eq_r, max_iter)?;
         // expand x
         let mut x = vec![0.0; n];
@@ -442,11 +478,15 @@ impl CondensedQp {
             .map(|v| -v)
             .chain(sol.y_in.iter().copied())
             .collect();
-        // an augmented row's term gamma a a' moved gamma a (a'z) from its multiplier into
-        // the Hessian: P z + q + A' y = 0 for the QP without it needs y_r + gamma a'z
+        // an augmented row's term moved gamma a (a'z - b) from its multiplier into the QP:
+        // P z + q + A' y = 0 for the QP without it needs y_r + gamma (a'z - b) (zero up to
+        // the QP's accuracy where the row holds; an inequality row off its face keeps its
+        // zero multiplier, the step then not the exact one anyway)
         for (o, gamma, a) in &self.augmented {
             let az: f64 = a.iter().zip(&sol.x).map(|(u, v)| u * v).sum();
-            z_o[*o] += gamma * az;
+            if *o < m_eq_r || br[*o] - az <= ACTIVE_SLACK * (1.0 + br[*o].abs()) {
+                z_o[*o] += gamma * (az - br[*o]);
+            }
         }
         let mut r = vec![0.0; n];
         for (i, slot) in self.slots.iter().enumerate() {
@@ -620,7 +660,7 @@ mod tests {
             // same solution and, corrected for the augmentation, the same multipliers
             let cx = CondensedQp::new(&p, &ac, 5, &cond)
                 .unwrap()
-                .convexified(1e-12, &[])
+                .convexified(1e-12, &[], &[])
                 .unwrap();
             let cv = cx.solve(&q, &b, None).unwrap();
             for (u, v) in full.x.iter().zip(&cv.x) {
@@ -662,6 +702,48 @@ mod tests {
     /// the convexified QP keeps that variable at the bound and takes the exact Newton step
     /// in the other, and its Hessian is positive definite.
     #[test]
+    fn an_active_inequality_row_is_augmented_not_raised() {
+        // x0 dependent (row 0: x0 - z1 = 0), free z1, z2; the condensed Hessian is
+        // diag(2, -0.5), q = (0, -2, 0.5) and one inequality row z1 - z2 <= 0.3. On its face
+        // z1 = z2 + 0.3 the curvature is 1.5 and the exact step is (0.9, 0.9, 0.6), the
+        // row's multiplier 0.2; with -0.5 raised instead the face's curvature is 2 and z2
+        // goes to 0.45.
+        let mut h = DMatrix::<f64>::zeros(3, 3);
+        h[(0, 0)] = 1.0;
+        h[(1, 1)] = 1.0;
+        h[(2, 2)] = -0.5;
+        let p = dense_to_csc(&h, true);
+        let q = [0.0, -2.0, 0.5];
+        let mut a = DMatrix::<f64>::zeros(2, 3);
+        a[(0, 0)] = 1.0;
+        a[(0, 1)] = -1.0;
+        a[(1, 1)] = 1.0;
+        a[(1, 2)] = -1.0;
+        let b = [0.0, 0.3];
+        let ac = dense_to_csc(&a, false);
+        let cond = Condensing {
+            variables: vec![0],
+            rows: vec![0],
+        };
+        let convexified = |active: &[usize]| {
+            CondensedQp::new(&p, &ac, 1, &cond)
+                .unwrap()
+                .convexified(1e-8, &[], active)
+                .unwrap()
+                .solve(&q, &b, None)
+                .unwrap()
+        };
+        let sol = convexified(&[1]);
+        for (x, e) in sol.x.iter().zip([0.9, 0.9, 0.6]) {
+            assert!((x - e).abs() < 1e-6, "{:?}", sol.x);
+        }
+        assert!((sol.y_in[0] - 0.2).abs() < 1e-6, "{:?}", sol.y_in);
+        // without the row in the active set, the negative curvature is raised
+        let raised = convexified(&[]);
+        assert!((raised.x[2] - 0.45).abs() < 1e-4, "{:?}", raised.x);
+    }
+
+    #[test]
     fn convexified_keeps_the_exact_step_off_the_active_bounds() {
         // x0 dependent (row 0: x0 - z1 = 0), free z1, z2 in [-1, 1]; the condensed Hessian
         // is [[2, 1], [1, -3]] (P = diag(1, 1, -3) plus P_12 = 1), q = (0, 0.4, -1)
@@ -686,7 +768,7 @@ mod tests {
         };
         let cq = CondensedQp::new(&p, &ac, 1, &cond)
             .unwrap()
-            .convexified(1e-8, &[2])
+            .convexified(1e-8, &[2], &[])
             .unwrap();
         let sol = cq.solve(&q, &b, None).unwrap();
         // on the active set z2 = 1 the exact step is 2 z1 + 1 + 0.4 = 0

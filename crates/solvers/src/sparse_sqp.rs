@@ -581,7 +581,22 @@ impl SparseSqp {
                     .filter(|&&r| r >= mi)
                     .map(|&r| st.structure.bound_rows[r - mi].0)
                     .collect();
-                let qp = Qp::new(&st.structure, &st.hv, st.rho, &amat, &at_bound);
+                // (the previous QP's active inequality rows, as rows of the full QP)
+                let active_rows: Vec<usize> = st
+                    .active
+                    .iter()
+                    .flatten()
+                    .filter(|&&r| r < mi)
+                    .map(|&r| me + r)
+                    .collect();
+                let qp = Qp::new(
+                    &st.structure,
+                    &st.hv,
+                    st.rho,
+                    &amat,
+                    &at_bound,
+                    &active_rows,
+                );
                 match qp.solve(&st.g, &amat, &rhs(&st.pt, None), me, s.qp_max_iter) {
                     Ok(v) => break (qp, v),
                     Err(SolverError::QpInfeasible) => {
@@ -889,8 +904,6 @@ fn better(a: &Point, b: &Point, tol: f64) -> bool {
     }
 }
 
-/// KKT residuals at `pt` with multipliers `y` (constraints) and `z` (bound rows), scaled
-/// like IPOPT's (`s_d = max(100, mean |multiplier|) / 100`).
 /// One SQP iteration's QP: whole, or condensed onto the free variables (the condensing
 /// is computed once and serves the step and its second-order correction).
 enum Qp {
@@ -910,11 +923,12 @@ impl Qp {
         rho: f64,
         amat: &CscMatrix<f64>,
         at_bound: &[usize],
+        active_rows: &[usize],
     ) -> Self {
         let condensed = structure.condensing.as_ref().and_then(|c| {
             let exact = structure.hessian(values, rho, false);
             CondensedQp::new(&exact, amat, structure.dims.m_eq, c)
-                .and_then(|cq| cq.convexified(rho, at_bound))
+                .and_then(|cq| cq.convexified(rho, at_bound, active_rows))
                 .ok()
         });
         match condensed {
@@ -958,6 +972,8 @@ impl Qp {
     }
 }
 
+/// KKT residuals at `pt` with multipliers `y` (constraints) and `z` (bound rows), scaled
+/// like IPOPT's (`s_d = max(100, mean |multiplier|) / 100`).
 fn residuals(
     st: &Structure,
     jmat: &CscMatrix<f64>,
