@@ -70,6 +70,7 @@ mod ocp;
 mod pseudospectral;
 mod qp;
 mod scaled;
+mod scaled_ocp;
 mod sparse;
 mod sparse_sqp;
 mod sqp;
@@ -89,6 +90,7 @@ pub use pseudospectral::{
 };
 pub use qp::{DenseQp, QpSolution, QpSolver};
 pub use scaled::Scaled;
+pub use scaled_ocp::{OcpScaling, ScaledOcp};
 pub use sparse_sqp::{SparseSqp, SparseSqpSettings, SparseSqpState};
 pub use sqp::{Iteration, KktResiduals, Sqp, SqpResult, SqpSettings, SqpState, SqpStatus};
 pub use sqp_problem::SqpProblem;

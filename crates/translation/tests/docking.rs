@@ -192,9 +192,9 @@ fn bad_input_is_a_typed_error() {
     assert!(matches!(solve(&d, &s), Err(TransferError::Invalid(m)) if m.contains("span_factor")));
 }
 
-/// The pseudospectral docking (few nodes, to stay quick) from the IDVD plan: its Lagrange
-/// controls fly to the port, and it docks earlier than the IDVD plan, whose curves are
-/// smooth where the optimum is bang-bang.
+/// The pseudospectral docking (few nodes, to stay quick) from the IDVD plan: it converges
+/// (KKT to 1e-8 in scaled units), its Lagrange controls fly to the port, and it docks
+/// earlier than the IDVD plan, whose curves are smooth where the optimum is bang-bang.
 #[test]
 fn the_pseudospectral_docking_flies_and_bounds_the_plan_from_below() {
     use translation::docking::reference::{solve_reference, verify_reference, ReferenceSettings};
@@ -207,6 +207,7 @@ fn the_pseudospectral_docking_flies_and_bounds_the_plan_from_below() {
         ..ReferenceSettings::default()
     };
     let r = solve_reference(&sol, &rs).unwrap();
+    assert!(r.status.is_converged(), "{:?}", r.status);
     let v = verify_reference(&d, &r).unwrap();
     assert!(v.passed, "{v:?}");
     assert!(r.tf < sol.tf, "pseudospectral {} IDVD {}", r.tf, sol.tf);

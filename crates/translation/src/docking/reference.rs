@@ -7,7 +7,8 @@
 //! attitude `p` and body rate `omega_t` are states too (torque-free Euler equations), and,
 //! with the frame's rotation, so is the clock. States `[r, v, q, omega, p, omega_t (, t)]`,
 //! controls the body force `F_b` (N) and the torque `T` (N m) within their per-axis bounds;
-//! the keep-out sphere is a path constraint at the nodes.
+//! the keep-out sphere is a path constraint at the nodes. The transcription is solved in
+//! scaled units ([`solvers::ScaledOcp`]).
 use super::plan::DockingSolution;
 use super::{Docking, DockingMode};
 use crate::transfer::TransferError;
@@ -19,7 +20,10 @@ use nalgebra::Vector3;
 use serde::Serialize;
 use solvers::argmin_sqp::SqpObservers;
 use solvers::NodeTrajectory;
-use solvers::{Collocation, OptimalControlProblem, Pseudospectral, SparseSqpSettings, SqpStatus};
+use solvers::{
+    Collocation, OcpScaling, OptimalControlProblem, Pseudospectral, ScaledOcp, SparseSqpSettings,
+    SqpStatus,
+};
 use std::time::Instant;
 
 /// The docking as an optimal control problem.
@@ -255,8 +259,55 @@ pub struct ReferenceDocking {
     pub solve_time_s: f64,
 }
 
+/// The units the docking's transcription is solved in: each group of states (position,
+/// velocity, chaser attitude, chaser rate, target attitude, target rate, clock) scaled by
+/// its largest magnitude on the guess `rows` (the attitudes by 1; the velocity and rates at
+/// least the mean speed and rate of the maneuver, so that a rest-to-rest guess still has a
+/// scale), the controls by their bounds, the time by the guess's `t_f`, and each final
+/// condition by the states it compares.
+fn scaling(problem: &DockingOcp, rows: &[(Vec<f64>, Vec<f64>)], tf: f64) -> OcpScaling {
+    let largest = |range: std::ops::Range<usize>| {
+        rows.iter()
+            .flat_map(|r| r.0[range.clone()].iter())
+            .fold(0.0f64, |m, v| m.max(v.abs()))
+    };
+    let d = &problem.docking;
+    let length = largest(0..3)
+        .max(d.keep_out_radius.unwrap_or(0.0))
+        .max(1e-3);
+    let speed = largest(3..6).max(length / tf);
+    let rate = largest(10..13).max(largest(17..20)).max(1.0 / tf);
+    let mut state = [[length; 3], [speed; 3]].concat();
+    state.extend([1.0; 4]);
+    state.extend([rate; 3]);
+    state.extend([1.0; 4]);
+    state.extend([rate; 3]);
+    if d.frame_rotation {
+        state.push(tf);
+    }
+    let (lo, hi) = problem.control_bounds();
+    let control = lo
+        .iter()
+        .zip(&hi)
+        .map(|(l, h)| l.abs().max(h.abs()))
+        .collect();
+    let mut final_conditions = [[length; 3], [speed; 3]].concat();
+    if let DockingMode::Full { .. } = d.mode {
+        final_conditions.extend([1.0; 3]);
+        final_conditions.extend([rate; 3]);
+    }
+    OcpScaling {
+        state,
+        control,
+        time: tf,
+        final_conditions,
+    }
+}
+
 /// Solve the minimum-time docking by the pseudospectral method, from an IDVD plan of the
-/// same docking as the initial guess.
+/// same docking as the initial guess, in the units of the plan's own magnitudes
+/// (`solvers::ScaledOcp`: metres, seconds and radians mix states from 1e-2 to 10, whose
+/// multipliers otherwise leave the last iterations at round-off).
 pub fn solve_reference(
     guess: &DockingSolution,
     s: &ReferenceSettings,
@@ -298,9 +349,10 @@ pub fn solve_reference(
         sqp: s.sqp.clone(),
     };
     let invalid = |e: solvers::SolverError| TransferError::Invalid(e.to_string());
-    let r = ps
-        .solve_continued(
-            &problem,
+    let scaled = ScaledOcp::new(&problem, scaling(&problem, &rows, tf0)).map_err(invalid)?;
+    let r = scaled
+        .solve(
+            &ps,
             tf0,
             &state,
             &control,
