@@ -1100,12 +1100,13 @@ impl Pseudospectral {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use flatness_core::Scalar;
 
     /// Double integrator `x'' = u`, `|u| <= 1`, rest to rest over distance 1: `t_f = 2`.
-    struct DoubleIntegrator;
+    #[derive(Debug)]
+    pub(crate) struct DoubleIntegrator;
     impl OptimalControlProblem for DoubleIntegrator {
         fn state_dim(&self) -> usize {
             2

@@ -6,8 +6,8 @@
 //! `min t~_f, dx~/dt~ = s_t S_x^-1 f(S_x x~, S_u u~), S_psi^-1 psi(S_x x~(t~_f)) = 0,
 //! g(S_x x~, S_u u~) >= 0`: the collocation rows are those of the original problem divided
 //! by the state scales, and with scales of the size the states actually take, every
-//! variable and row of the transcription is of order one (the scaling of GPOPS and of
-//! Betts, *Practical Methods for Optimal Control*, section 4.8). The path constraints are
+//! variable and row of the transcription is of order one (the scaling GPOPS applies and
+//! Betts's *Practical Methods for Optimal Control* recommends). The path constraints are
 //! left as they are: the trait asks for them normalised already.
 //!
 //! [`ScaledOcp::solve`] takes the guess and returns the solution in the problem's own
@@ -207,61 +207,31 @@ impl<P: OptimalControlProblem> OptimalControlProblem for ScaledOcp<'_, P> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::pseudospectral::tests::DoubleIntegrator;
 
-    /// The double integrator `x'' = u`, `|u| <= 1`, from rest at 0 to rest at `d`: the
-    /// minimum time is `2 sqrt(d)`.
-    #[derive(Debug)]
-    struct Slide {
-        d: f64,
-    }
-
-    impl OptimalControlProblem for Slide {
-        fn state_dim(&self) -> usize {
-            2
-        }
-        fn control_dim(&self) -> usize {
-            1
-        }
-        fn dynamics<T: Scalar>(&self, x: &[T], u: &[T], dx: &mut [T]) {
-            dx[0] = x[1];
-            dx[1] = u[0];
-        }
-        fn control_bounds(&self) -> (Vec<f64>, Vec<f64>) {
-            (vec![-1.0], vec![1.0])
-        }
-        fn initial_state(&self) -> Vec<f64> {
-            vec![0.0, 0.0]
-        }
-        fn final_state(&self) -> Vec<f64> {
-            vec![self.d, 0.0]
-        }
-        fn final_time_bounds(&self) -> (f64, f64) {
-            (1e-3, 1e5)
+    /// Scales far from one, so that every conversion factor shows.
+    fn scales() -> OcpScaling {
+        OcpScaling {
+            state: vec![5.0, 0.2],
+            control: vec![0.5],
+            time: 4.0,
+            final_conditions: vec![5.0, 0.2],
         }
     }
 
     #[test]
     fn scaled_and_plain_solves_agree_in_the_problem_units() {
-        // a 100 m slide: t_f = 20 s, peak speed 10 m/s
-        let p = Slide { d: 100.0 };
-        let guess_x = |t: f64| vec![100.0 * t / 25.0, 4.0];
-        let guess_u = |t: f64| vec![if t < 12.5 { 0.5 } else { -0.5 }];
+        // rest to rest over 1 with |u| <= 1: t_f = 2
+        let p = DoubleIntegrator;
+        let guess_x = |t: f64| vec![t / 2.5, 0.4];
+        let guess_u = |t: f64| vec![if t < 1.25 { 0.5 } else { -0.5 }];
         let ps = Pseudospectral::gauss(20);
         let plain = ps
-            .solve(&p, 25.0, &guess_x, &guess_u, &SqpObservers::new())
+            .solve(&p, 2.5, &guess_x, &guess_u, &SqpObservers::new())
             .unwrap();
-        let scaled = ScaledOcp::new(
-            &p,
-            OcpScaling {
-                state: vec![100.0, 10.0],
-                control: vec![1.0],
-                time: 20.0,
-                final_conditions: vec![100.0, 10.0],
-            },
-        )
-        .unwrap();
+        let scaled = ScaledOcp::new(&p, scales()).unwrap();
         let r = scaled
-            .solve(&ps, 25.0, &guess_x, &guess_u, None, &SqpObservers::new())
+            .solve(&ps, 2.5, &guess_x, &guess_u, None, &SqpObservers::new())
             .unwrap();
         assert!(plain.status.is_converged() && r.status.is_converged());
         assert!(
@@ -272,12 +242,12 @@ mod tests {
         );
         let t = 0.3 * r.tf;
         for (a, b) in r.trajectory.state(t).iter().zip(plain.trajectory.state(t)) {
-            assert!((a - b).abs() < 1e-5 * 100.0, "{a} {b}");
+            assert!((a - b).abs() < 1e-5, "{a} {b}");
         }
         // costates and final multipliers back in the problem's units: with every control at
-        // a bound the transcription's multipliers are only loosely determined, and the two
-        // solves agree to 2e-3, while a missing factor s_t / s_x or s_t / s_psi (0.2 or 2
-        // here) would be off by half or more
+        // a bound the transcription's multipliers are only loosely determined, so the two
+        // solves agree to about 1e-3, while a missing factor s_t / s_x or s_t / s_psi (0.8
+        // or 20 here) would be off by a fifth or more
         let mut worst = 0.0f64;
         for (a, b) in r.costates.iter().flatten().chain(&r.final_multipliers).zip(
             plain
@@ -293,13 +263,8 @@ mod tests {
 
     #[test]
     fn scales_are_checked_by_field() {
-        let p = Slide { d: 1.0 };
-        let good = OcpScaling {
-            state: vec![1.0, 1.0],
-            control: vec![1.0],
-            time: 1.0,
-            final_conditions: vec![1.0, 1.0],
-        };
+        let p = DoubleIntegrator;
+        let good = scales();
         assert!(ScaledOcp::new(&p, good.clone()).is_ok());
         let err = |s: OcpScaling| ScaledOcp::new(&p, s).unwrap_err().to_string();
         assert!(err(OcpScaling {
