@@ -28,6 +28,13 @@ const COARSE_MAX_ITER: usize = 200;
 const COARSE_STALL_WINDOW: usize = 5;
 /// Relative objective change below which the coarse polish counts as stagnant.
 const COARSE_STALL_CHANGE: f64 = 1e-6;
+/// A round with moving rows stops as stalled after this many consecutive short line-search
+/// steps with the objective stagnant to [`ROW_STALL_CHANGE`]: where a row's maximiser
+/// switches between neighbouring peaks (a saturated arc), the SQP reaches the optimum in a
+/// few dozen iterations but cannot certify it, and the rounds go on with fixed points.
+const ROW_STALL_WINDOW: usize = 5;
+/// Relative objective change below which a round with moving rows counts as stagnant.
+const ROW_STALL_CHANGE: f64 = 1e-9;
 /// Coarse-grid branches within this relative objective of the coarse winner are also
 /// solved on the evaluation points.
 const REFINE_MARGIN: f64 = 2e-3;
@@ -425,6 +432,12 @@ fn run<D: Derivatives>(d: &D, s: &PlanSettings) -> Result<Plan, PlanError> {
     let ((best_start, mut run), mut checked) = best.ok_or(PlanError::NoStart)?;
     let mut refinements = 0;
     if s.feasibility == Feasibility::Continuous {
+        let mut row_sqp = s.sqp.clone();
+        // (the user's own stall test where one is set)
+        if row_sqp.stall_window == 0 {
+            row_sqp.stall_window = ROW_STALL_WINDOW;
+            row_sqp.stall_change = ROW_STALL_CHANGE;
+        }
         let mut allow_rows = true;
         for _ in 0..MAX_ROUNDS {
             if !exchange(
@@ -446,7 +459,7 @@ fn run<D: Derivatives>(d: &D, s: &PlanSettings) -> Result<Plan, PlanError> {
                 &rows,
                 &run.x.clone(),
                 Some(&run.hessian),
-                &s.sqp,
+                if rows.is_empty() { &s.sqp } else { &row_sqp },
                 false,
             );
             iterations += next.iterations;
