@@ -100,6 +100,25 @@ fn the_port_mode_docks_no_later_than_the_full_mode() {
     assert!(sol.tf < full_sol.tf, "port {} full {}", sol.tf, full_sol.tf);
 }
 
+/// Order 7 starts from the order-5 plan (raised) among its starts, and its larger family
+/// docks earlier.
+#[test]
+fn order_7_docks_earlier_than_order_5_in_full_mode() {
+    let d = literature(full());
+    let low = solve(&d, &settings(5, 50)).unwrap();
+    let high = solve(&d, &settings(7, 50)).unwrap();
+    assert_docks(&d, &high);
+    assert_eq!(
+        high.starts, 5,
+        "the generated starts and the raised order-5 plan"
+    );
+    assert!(
+        high.iterations > low.iterations,
+        "the order-5 iterations are counted"
+    );
+    assert!(high.tf < low.tf, "order 7 {} order 5 {}", high.tf, low.tf);
+}
+
 #[test]
 fn the_exact_model_with_the_frame_rotation_docks() {
     let mut d = literature(full());

@@ -5,9 +5,10 @@ use super::reference::DockingOcp;
 use super::{Docking, DockingMode};
 use crate::transfer::TransferError;
 use attitude::time_optimal::attitude_error_deg;
-use attitude::Quat;
+use attitude::{body_rates, Quat};
 use flatness_core::integrate::{integrate, Tolerances};
 use flatness_core::problem::FlatProblem;
+use flatness_core::time_map::virtual_to_time;
 use flatness_core::trajectory::linspace;
 use flatness_core::{Quadratic, Trajectory};
 use serde::Serialize;
@@ -22,6 +23,13 @@ pub struct DockingSettings {
     pub order: usize,
     /// The target is propagated over this many times the planner's first guess of `t_f`.
     pub span_factor: f64,
+    /// From order 7 on, also start from the plan at order `order - 2` (planned the same way
+    /// first, its iterations counted; skipped if it fails): its curves' end derivatives
+    /// carried over, those of the extra orders taken from its curves (up to the body jerk and
+    /// the position's third derivative; higher ones start at zero). The order-`n` plan then
+    /// also explores the lower order's branch, which its generated starts can miss (on the
+    /// literature case in full mode, order 7 ends at 200.7 s with it and 204.2 s without).
+    pub lower_order_start: bool,
     /// The planner's settings.
     pub plan: PlanSettings,
 }
@@ -31,6 +39,7 @@ impl Default for DockingSettings {
         Self {
             order: 5,
             span_factor: 10.0,
+            lower_order_start: true,
             plan: default_plan(),
         }
     }
@@ -62,7 +71,8 @@ pub struct DockingSolution {
     pub curves: DockingCurves<f64>,
     /// Evaluation points of the final solve.
     pub taus: Vec<f64>,
-    /// SQP iterations over all starts and rounds.
+    /// SQP iterations over all starts and rounds (with the lower order's of
+    /// [`DockingSettings::lower_order_start`]).
     pub iterations: usize,
     /// Starts run.
     pub starts: usize,
@@ -96,10 +106,34 @@ pub fn solve(d: &Docking, s: &DockingSettings) -> Result<DockingSolution, Transf
         )));
     }
     let probe = DockingProblem::new(d, s.order, 1.0)?;
+    let mut settings = s.plan.clone();
+    let mut lower_iterations = 0;
+    if s.lower_order_start && s.order >= 7 {
+        let lower = solve(
+            d,
+            &DockingSettings {
+                order: s.order - 2,
+                // (the user's warm starts and pins are entries of the order-n block)
+                plan: PlanSettings {
+                    warm_starts: vec![],
+                    pins: vec![],
+                    ..s.plan.clone()
+                },
+                ..s.clone()
+            },
+        );
+        if let Ok(lower) = lower {
+            lower_iterations = lower.iterations;
+            // (warm starts are tried first: the user's, then this one, polished in
+            // addition to the generated starts the settings polish)
+            settings.warm_starts.push(lower.raised(s.order));
+            settings.polish += 1;
+        }
+    }
     let mut span = s.span_factor / probe.hints().speed;
     let (problem, p) = loop {
         let problem = DockingProblem::new(d, s.order, span)?;
-        let p = plan(&problem, &s.plan)?;
+        let p = plan(&problem, &settings)?;
         // the target's motion is known only on its propagated span: a plan that ends
         // later is planned again over a span twice its t_f
         if p.tf <= problem.target().span() {
@@ -122,7 +156,7 @@ pub fn solve(d: &Docking, s: &DockingSettings) -> Result<DockingSolution, Transf
         objective: p.objective,
         law,
         curves,
-        iterations: p.iterations,
+        iterations: p.iterations + lower_iterations,
         starts: p.starts,
         best_start: p.best_start,
         refinements: p.refinements,
@@ -180,6 +214,44 @@ fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
 impl DockingSolution {
     fn lambda(&self, tau: f64) -> [f64; 3] {
         self.law.eval(tau.clamp(0.0, 1.0))
+    }
+
+    /// The decision vector of the same docking at the higher odd `order`, whose curves match
+    /// these curves' end derivatives: per end, the body rate's time derivatives `1..k-1` and
+    /// the position's `2..k` (`k = (order + 1) / 2`) from this solution's curves, those
+    /// beyond the jets' third derivative zero; the port mode's free end and the speed law as
+    /// they are. The position curve is then this one exactly (a polynomial is its own Hermite
+    /// interpolant at a higher degree); the attitude curve matches it to the jerk at both
+    /// ends and stays a few degrees from it in between (the cumulative form is not closed
+    /// under degree elevation).
+    fn raised(&self, order: usize) -> Vec<f64> {
+        let per = (order - 1) / 2 - 1;
+        let (mut attitude, mut position) = (vec![], vec![]);
+        for tau in [0.0, 1.0] {
+            let lam = self.law.eval(tau);
+            let q = virtual_to_time(&self.curves.attitude.jet(tau, 3), lam);
+            let r = virtual_to_time(&self.curves.position.jet(tau, 3), lam);
+            let rates = body_rates(&q);
+            for j in 1..=per {
+                attitude.extend(match j {
+                    1 => rates.alpha,
+                    2 => rates.jerk,
+                    _ => [0.0; 3],
+                });
+                // (the jet's derivatives of order 2 and 3, then zeros)
+                position.extend(match j + 1 {
+                    m @ (2 | 3) => [r.d[m][0], r.d[m][1], r.d[m][2]],
+                    _ => [0.0; 3],
+                });
+            }
+        }
+        let own = self.problem.boundary_len();
+        let free_end = 12 * self.problem.orders_per_end();
+        let mut x = attitude;
+        x.extend(position);
+        x.extend(&self.decision[free_end..own]);
+        x.extend(&self.decision[own..]);
+        x
     }
 
     /// The chaser's attitude, body rate, position, velocity, body force and torque at `tau`.
@@ -341,5 +413,94 @@ impl DockingSolution {
             min_keep_out_distance_m: min_d,
             passed,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use attitude::{RigidBody, TorqueBounds};
+
+    /// The literature case (`examples/docking.toml`) in port mode, whose free end the raised
+    /// vector must carry too.
+    fn port_case() -> Docking {
+        let body = RigidBody::principal([1000.0, 2000.0, 1000.0]).unwrap();
+        Docking {
+            mean_motion: (3.986e14f64 / 7071e3f64.powi(3)).sqrt(),
+            mass: 100.0,
+            chaser_body: body,
+            force_max: [0.1; 3],
+            torque_bounds: TorqueBounds::symmetric([1.0; 3]).unwrap(),
+            chaser_port: [0.0, 1.01, 0.0],
+            r0: [0.0, -10.0, 0.0],
+            v0: [0.0; 3],
+            q0: Quat::identity(),
+            w0: [0.0; 3],
+            target_body: body,
+            target_q0: Quat::unit([0.05, 0.0, 0.0, (1.0f64 - 0.05 * 0.05).sqrt()], "p0").unwrap(),
+            target_w0: [0.0, 0.0349, 0.017453],
+            target_port: [0.0, 1.01, 0.0],
+            mode: DockingMode::Port {
+                q_dock: Quat::new(0.0, 0.0, 1.0, 0.0),
+            },
+            keep_out_radius: Some(2.0),
+            frame_rotation: false,
+        }
+    }
+
+    #[test]
+    fn the_raised_start_has_the_lower_orders_position_and_end_rates() {
+        let d = port_case();
+        let s = DockingSettings {
+            plan: PlanSettings {
+                points: 25,
+                ..default_plan()
+            },
+            ..DockingSettings::default()
+        };
+        let low = solve(&d, &s).unwrap();
+        let x = low.raised(7);
+        let high = DockingProblem::new(&d, 7, low.problem.target().span()).unwrap();
+        let nb = high.boundary_len();
+        assert_eq!(
+            x.len(),
+            nb + low.decision.len() - low.problem.boundary_len()
+        );
+        // the same speed law, so the same times
+        let law = low.law;
+        let curves = high.curves(&x[..nb], &law).unwrap();
+        let mut worst_r: f64 = 0.0;
+        let mut worst_q: f64 = 0.0;
+        for i in 0..=100 {
+            let tau = i as f64 / 100.0;
+            let lam = law.eval(tau);
+            let (q5, _, r5, ..) = low
+                .problem
+                .state(&low.curves, &low.problem.point(tau), tau, lam);
+            let (q7, _, r7, ..) = high.state(&curves, &high.point(tau), tau, lam);
+            for k in 0..3 {
+                worst_r = worst_r.max((r7[k] - r5[k]).abs());
+            }
+            worst_q = worst_q.max(attitude_error_deg(q5, q7));
+        }
+        // a polynomial is its own Hermite interpolant at a higher degree
+        assert!(worst_r < 1e-9, "position differs by {worst_r} m");
+        // the attitude curve is another member of the family (the cumulative form is not
+        // closed under degree elevation), a few degrees from the lower one
+        assert!(worst_q < 10.0, "attitude differs by {worst_q} deg");
+        // at both ends: the body rate, angular acceleration and jerk of the lower curve
+        for tau in [0.0, 1.0] {
+            let lam = law.eval(tau);
+            let a = body_rates(&virtual_to_time(&low.curves.attitude.jet(tau, 3), lam));
+            let b = body_rates(&virtual_to_time(&curves.attitude.jet(tau, 3), lam));
+            // (relative to each derivative's largest component)
+            let close = |u: [f64; 3], v: [f64; 3]| {
+                let m = u.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+                (0..3).all(|k| (u[k] - v[k]).abs() <= 1e-8 * m)
+            };
+            assert!(close(a.omega, b.omega), "{a:?} {b:?}");
+            assert!(close(a.alpha, b.alpha), "{a:?} {b:?}");
+            assert!(close(a.jerk, b.jerk), "{a:?} {b:?}");
+        }
     }
 }
