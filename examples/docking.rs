@@ -4,33 +4,17 @@
 //! chaser and target forward; with `reference`, also the pseudospectral optimum (minutes).
 //!
 //! `cargo run --release --example docking -- [points] [reference]`
-use idvd::attitude::{Quat, RigidBody, TorqueBounds};
+use idvd::attitude::Quat;
 use idvd::solvers::idvd::PlanSettings;
 use idvd::translation::docking::reference::{solve_reference, verify_reference, ReferenceSettings};
 use idvd::translation::docking::{default_plan, solve, Docking, DockingMode, DockingSettings};
 use std::time::Instant;
 
-fn case(mode: DockingMode, frame_rotation: bool) -> Result<Docking, Box<dyn std::error::Error>> {
-    let body = RigidBody::principal([1000.0, 2000.0, 1000.0])?;
-    Ok(Docking {
-        mean_motion: (3.986e14f64 / 7071e3f64.powi(3)).sqrt(),
-        mass: 100.0,
-        chaser_body: body,
-        force_max: [0.1; 3],
-        torque_bounds: TorqueBounds::symmetric([1.0; 3])?,
-        chaser_port: [0.0, 1.01, 0.0],
-        r0: [0.0, -10.0, 0.0],
-        v0: [0.0; 3],
-        q0: Quat::identity(),
-        w0: [0.0; 3],
-        target_body: body,
-        target_q0: Quat::unit([0.05, 0.0, 0.0, (1.0f64 - 0.05 * 0.05).sqrt()], "target q0")?,
-        target_w0: [0.0, 0.0349, 0.017453],
-        target_port: [0.0, 1.01, 0.0],
-        mode,
-        keep_out_radius: Some(2.0),
+fn case(mode: DockingMode, frame_rotation: bool) -> Docking {
+    Docking {
         frame_rotation,
-    })
+        ..Docking::literature(mode)
+    }
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -46,7 +30,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     ] {
         for frame_rotation in [false, true] {
             for order in [5, 7] {
-                let d = case(mode, frame_rotation)?;
+                let d = case(mode, frame_rotation);
                 let s = DockingSettings {
                     order,
                     plan: PlanSettings {

@@ -706,3 +706,18 @@ fn reproduce_figures_draws_one_figure_per_table() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("--figures"));
     assert!(!missing.exists());
 }
+
+#[test]
+fn the_docking_example_spec_is_the_literature_case() {
+    use idvd::attitude::Quat;
+    use idvd::cli::spec::Spec;
+    use idvd::translation::docking::{Docking, DockingMode};
+    let text = std::fs::read_to_string("examples/docking.toml").unwrap();
+    let Spec::Docking(spec) = Spec::parse(&text).unwrap() else {
+        panic!("examples/docking.toml is not a docking spec");
+    };
+    let case = Docking::literature(DockingMode::Full {
+        q_dock: Quat::new(0.0, 0.0, 1.0, 0.0),
+    });
+    assert_eq!(spec.docking, case);
+}

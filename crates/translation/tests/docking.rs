@@ -1,41 +1,13 @@
 //! Docking with a tumbling target: the case of the literature in both modes and with the
 //! frame's rotation, flown forward by an independent integration; random geometries either
 //! verify or fail with a status that says so; bad input is a typed error.
-use attitude::{Quat, RigidBody, TorqueBounds};
+use attitude::Quat;
 use flatness_core::rng::SplitMix64;
 use solvers::idvd::PlanSettings;
 use translation::docking::{
     default_plan, solve, Docking, DockingMode, DockingSettings, DockingSolution,
 };
 use translation::TransferError;
-
-/// The case of Boyarko, Yakimenko & Romano (2011), as in `examples/docking.toml`: circular orbit
-/// a = 7071 km, 100 kg chaser with 0.1 N per body axis and 1 N m per axis, both bodies
-/// diag(1000, 2000, 1000) kg m^2, ports (0, 1.01, 0) m, keep-out 2 m, chaser from (0, -10, 0) m
-/// at rest, target tumbling at (0, 0.0349, 0.017453) rad/s.
-fn literature(mode: DockingMode) -> Docking {
-    let n = (3.986e14f64 / 7071e3f64.powi(3)).sqrt();
-    let body = RigidBody::principal([1000.0, 2000.0, 1000.0]).unwrap();
-    Docking {
-        mean_motion: n,
-        mass: 100.0,
-        chaser_body: body,
-        force_max: [0.1; 3],
-        torque_bounds: TorqueBounds::symmetric([1.0; 3]).unwrap(),
-        chaser_port: [0.0, 1.01, 0.0],
-        r0: [0.0, -10.0, 0.0],
-        v0: [0.0; 3],
-        q0: Quat::identity(),
-        w0: [0.0; 3],
-        target_body: body,
-        target_q0: Quat::unit([0.05, 0.0, 0.0, (1.0f64 - 0.05 * 0.05).sqrt()], "p0").unwrap(),
-        target_w0: [0.0, 0.0349, 0.017453],
-        target_port: [0.0, 1.01, 0.0],
-        mode,
-        keep_out_radius: Some(2.0),
-        frame_rotation: false,
-    }
-}
 
 const Q_DOCK: [f64; 4] = [0.0, 0.0, 1.0, 0.0];
 
@@ -79,7 +51,7 @@ fn assert_docks(d: &Docking, sol: &DockingSolution) {
 
 #[test]
 fn the_literature_case_docks_in_full_mode() {
-    let d = literature(full());
+    let d = Docking::literature(full());
     let sol = solve(&d, &settings(5, 25)).unwrap();
     assert_docks(&d, &sol);
     // the bang-bang bounds: a tenth of a newton over 100 kg covers the ~8 m in no less than
@@ -90,8 +62,8 @@ fn the_literature_case_docks_in_full_mode() {
 #[test]
 fn the_port_mode_docks_no_later_than_the_full_mode() {
     let s = settings(5, 25);
-    let full_sol = solve(&literature(full()), &s).unwrap();
-    let d = literature(DockingMode::Port {
+    let full_sol = solve(&Docking::literature(full()), &s).unwrap();
+    let d = Docking::literature(DockingMode::Port {
         q_dock: full().q_dock(),
     });
     let sol = solve(&d, &s).unwrap();
@@ -104,7 +76,7 @@ fn the_port_mode_docks_no_later_than_the_full_mode() {
 /// docks earlier.
 #[test]
 fn order_7_docks_earlier_than_order_5_in_full_mode() {
-    let d = literature(full());
+    let d = Docking::literature(full());
     let low = solve(&d, &settings(5, 50)).unwrap();
     let high = solve(&d, &settings(7, 50)).unwrap();
     assert_docks(&d, &high);
@@ -121,7 +93,7 @@ fn order_7_docks_earlier_than_order_5_in_full_mode() {
 
 #[test]
 fn the_exact_model_with_the_frame_rotation_docks() {
-    let mut d = literature(full());
+    let mut d = Docking::literature(full());
     d.frame_rotation = true;
     let sol = solve(&d, &settings(5, 25)).unwrap();
     assert_docks(&d, &sol);
@@ -172,7 +144,7 @@ fn random_geometries_dock_or_say_why() {
             q0: g.quaternion(),
             target_q0: g.quaternion(),
             target_w0: axis.map(|x| rate * x),
-            ..literature(mode)
+            ..Docking::literature(mode)
         };
         match solve(&d, &settings(5, 25)) {
             Ok(sol) if sol.status.is_converged() => {
@@ -192,17 +164,17 @@ fn random_geometries_dock_or_say_why() {
 
 #[test]
 fn bad_input_is_a_typed_error() {
-    let mut d = literature(full());
+    let mut d = Docking::literature(full());
     d.mass = -1.0;
     assert!(
         matches!(solve(&d, &settings(5, 25)), Err(TransferError::Invalid(m)) if m.contains("mass"))
     );
-    let mut d = literature(full());
+    let mut d = Docking::literature(full());
     d.r0 = [0.0, -1.5, 0.0];
     assert!(
         matches!(solve(&d, &settings(5, 25)), Err(TransferError::Invalid(m)) if m.contains("r0"))
     );
-    let d = literature(full());
+    let d = Docking::literature(full());
     assert!(
         matches!(solve(&d, &settings(6, 25)), Err(TransferError::Invalid(m)) if m.contains("order"))
     );
@@ -217,7 +189,7 @@ fn bad_input_is_a_typed_error() {
 #[test]
 fn the_pseudospectral_docking_flies_and_bounds_the_plan_from_below() {
     use translation::docking::reference::{solve_reference, verify_reference, ReferenceSettings};
-    let d = literature(full());
+    let d = Docking::literature(full());
     let sol = solve(&d, &settings(5, 25)).unwrap();
     let rs = ReferenceSettings {
         nodes: 24,

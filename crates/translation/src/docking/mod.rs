@@ -93,6 +93,41 @@ pub struct Docking {
 }
 
 impl Docking {
+    /// The case of Boyarko, Yakimenko & Romano (2011), as in `examples/docking.toml`, with the
+    /// given end conditions (`q_dock` a half turn about body z in the examples): circular
+    /// orbit `a = 7071 km` (`mu = 3.986e14 m^3/s^2`); a 100 kg chaser with `|F_b,i| <= 0.1 N`
+    /// and `|T_i| <= 1 N m`, at rest at `(0, -10, 0) m` with the identity attitude; both bodies
+    /// `diag(1000, 2000, 1000) kg m^2` with ports at `(0, 1.01, 0) m`; the target at
+    /// `(0.05, 0, 0, sqrt(1 - 0.05^2))` (scalar last) turning torque-free from
+    /// `(0, 0.0349, 0.017453) rad/s`; a 2 m keep-out sphere; the CW frame's rotation neglected
+    /// for the attitude.
+    pub fn literature(mode: DockingMode) -> Self {
+        // (positive moments: `principal` cannot fail here)
+        let body = RigidBody::principal([1000.0, 2000.0, 1000.0]).expect("positive moments");
+        Docking {
+            mean_motion: (3.986e14f64 / 7071e3f64.powi(3)).sqrt(),
+            mass: 100.0,
+            chaser_body: body,
+            force_max: [0.1; 3],
+            torque_bounds: TorqueBounds {
+                min: [-1.0; 3],
+                max: [1.0; 3],
+            },
+            chaser_port: [0.0, 1.01, 0.0],
+            r0: [0.0, -10.0, 0.0],
+            v0: [0.0; 3],
+            q0: Quat::identity(),
+            w0: [0.0; 3],
+            target_body: body,
+            target_q0: Quat::new(0.05, 0.0, 0.0, (1.0f64 - 0.05 * 0.05).sqrt()),
+            target_w0: [0.0, 0.0349, 0.017453],
+            target_port: [0.0, 1.01, 0.0],
+            mode,
+            keep_out_radius: Some(2.0),
+            frame_rotation: false,
+        }
+    }
+
     /// The chaser's translational dynamics.
     pub fn dynamics(&self) -> Dynamics {
         Dynamics::ClohessyWiltshire {

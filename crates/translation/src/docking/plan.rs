@@ -419,38 +419,13 @@ impl DockingSolution {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use attitude::{RigidBody, TorqueBounds};
-
-    /// The literature case (`examples/docking.toml`) in port mode, whose free end the raised
-    /// vector must carry too.
-    fn port_case() -> Docking {
-        let body = RigidBody::principal([1000.0, 2000.0, 1000.0]).unwrap();
-        Docking {
-            mean_motion: (3.986e14f64 / 7071e3f64.powi(3)).sqrt(),
-            mass: 100.0,
-            chaser_body: body,
-            force_max: [0.1; 3],
-            torque_bounds: TorqueBounds::symmetric([1.0; 3]).unwrap(),
-            chaser_port: [0.0, 1.01, 0.0],
-            r0: [0.0, -10.0, 0.0],
-            v0: [0.0; 3],
-            q0: Quat::identity(),
-            w0: [0.0; 3],
-            target_body: body,
-            target_q0: Quat::unit([0.05, 0.0, 0.0, (1.0f64 - 0.05 * 0.05).sqrt()], "p0").unwrap(),
-            target_w0: [0.0, 0.0349, 0.017453],
-            target_port: [0.0, 1.01, 0.0],
-            mode: DockingMode::Port {
-                q_dock: Quat::new(0.0, 0.0, 1.0, 0.0),
-            },
-            keep_out_radius: Some(2.0),
-            frame_rotation: false,
-        }
-    }
 
     #[test]
     fn the_raised_start_has_the_lower_orders_position_and_end_rates() {
-        let d = port_case();
+        // (the port mode: its free end must be carried too)
+        let d = Docking::literature(DockingMode::Port {
+            q_dock: Quat::new(0.0, 0.0, 1.0, 0.0),
+        });
         let s = DockingSettings {
             plan: PlanSettings {
                 points: 25,
