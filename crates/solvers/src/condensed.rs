@@ -698,9 +698,38 @@ mod tests {
         }
     }
 
-    /// An indefinite Hessian whose negative curvature lies along a variable at its bound:
-    /// the convexified QP keeps that variable at the bound and takes the exact Newton step
-    /// in the other, and its Hessian is positive definite.
+    /// Three variables, `x0` dependent through row 0 (`x0 - z1 = 0`) and `z1, z2` free:
+    /// the Hessian `diag(1, 1, h22)` with `P_12 = h12`, the constraint matrix row 0 then
+    /// `others` (inequality rows).
+    fn one_dependent(
+        h22: f64,
+        h12: f64,
+        others: &[[f64; 3]],
+    ) -> (CscMatrix<f64>, CscMatrix<f64>, Condensing) {
+        let mut h = DMatrix::<f64>::zeros(3, 3);
+        h[(0, 0)] = 1.0;
+        h[(1, 1)] = 1.0;
+        h[(2, 2)] = h22;
+        h[(1, 2)] = h12;
+        h[(2, 1)] = h12;
+        let mut a = DMatrix::<f64>::zeros(1 + others.len(), 3);
+        a[(0, 0)] = 1.0;
+        a[(0, 1)] = -1.0;
+        for (i, r) in others.iter().enumerate() {
+            for (j, v) in r.iter().enumerate() {
+                a[(1 + i, j)] = *v;
+            }
+        }
+        let cond = Condensing {
+            variables: vec![0],
+            rows: vec![0],
+        };
+        (dense_to_csc(&h, true), dense_to_csc(&a, false), cond)
+    }
+
+    /// An indefinite Hessian whose exact step exists only on an inequality row's face: the
+    /// row, active in the previous QP, is augmented, and its negative curvature is not
+    /// raised.
     #[test]
     fn an_active_inequality_row_is_augmented_not_raised() {
         // x0 dependent (row 0: x0 - z1 = 0), free z1, z2; the condensed Hessian is
@@ -708,23 +737,9 @@ mod tests {
         // z1 = z2 + 0.3 the curvature is 1.5 and the exact step is (0.9, 0.9, 0.6), the
         // row's multiplier 0.2; with -0.5 raised instead the face's curvature is 2 and z2
         // goes to 0.45.
-        let mut h = DMatrix::<f64>::zeros(3, 3);
-        h[(0, 0)] = 1.0;
-        h[(1, 1)] = 1.0;
-        h[(2, 2)] = -0.5;
-        let p = dense_to_csc(&h, true);
+        let (p, ac, cond) = one_dependent(-0.5, 0.0, &[[0.0, 1.0, -1.0]]);
         let q = [0.0, -2.0, 0.5];
-        let mut a = DMatrix::<f64>::zeros(2, 3);
-        a[(0, 0)] = 1.0;
-        a[(0, 1)] = -1.0;
-        a[(1, 1)] = 1.0;
-        a[(1, 2)] = -1.0;
         let b = [0.0, 0.3];
-        let ac = dense_to_csc(&a, false);
-        let cond = Condensing {
-            variables: vec![0],
-            rows: vec![0],
-        };
         let convexified = |active: &[usize]| {
             CondensedQp::new(&p, &ac, 1, &cond)
                 .unwrap()
@@ -743,29 +758,17 @@ mod tests {
         assert!((raised.x[2] - 0.45).abs() < 1e-4, "{:?}", raised.x);
     }
 
+    /// An indefinite Hessian whose negative curvature lies along a variable at its bound:
+    /// the convexified QP keeps that variable at the bound and takes the exact Newton step
+    /// in the other, and its Hessian is positive definite.
     #[test]
     fn convexified_keeps_the_exact_step_off_the_active_bounds() {
         // x0 dependent (row 0: x0 - z1 = 0), free z1, z2 in [-1, 1]; the condensed Hessian
         // is [[2, 1], [1, -3]] (P = diag(1, 1, -3) plus P_12 = 1), q = (0, 0.4, -1)
-        let mut h = DMatrix::<f64>::zeros(3, 3);
-        h[(0, 0)] = 1.0;
-        h[(1, 1)] = 1.0;
-        h[(2, 2)] = -3.0;
-        h[(1, 2)] = 1.0;
-        h[(2, 1)] = 1.0;
-        let p = dense_to_csc(&h, true);
+        // (z2 <= 1, -z2 <= 1)
+        let (p, ac, cond) = one_dependent(-3.0, 1.0, &[[0.0, 0.0, 1.0], [0.0, 0.0, -1.0]]);
         let q = [0.0, 0.4, -1.0];
-        let mut a = DMatrix::<f64>::zeros(3, 3);
-        a[(0, 0)] = 1.0;
-        a[(0, 1)] = -1.0;
-        a[(1, 2)] = 1.0; // z2 <= 1
-        a[(2, 2)] = -1.0; // -z2 <= 1
         let b = [0.0, 1.0, 1.0];
-        let ac = dense_to_csc(&a, false);
-        let cond = Condensing {
-            variables: vec![0],
-            rows: vec![0],
-        };
         let cq = CondensedQp::new(&p, &ac, 1, &cond)
             .unwrap()
             .convexified(1e-8, &[2], &[])

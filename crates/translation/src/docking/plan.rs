@@ -228,6 +228,8 @@ impl DockingSolution {
         let per = (order - 1) / 2 - 1;
         let (mut attitude, mut position) = (vec![], vec![]);
         for tau in [0.0, 1.0] {
+            // the curves' tau-jets in time (the inverse of the map of Eqs. 25-28), the body
+            // rate and its derivatives from the quaternion jet (Eq. 22 and its derivative)
             let lam = self.law.eval(tau);
             let q = virtual_to_time(&self.curves.attitude.jet(tau, 3), lam);
             let r = virtual_to_time(&self.curves.position.jet(tau, 3), lam);
