@@ -84,7 +84,8 @@ pub struct Iteration {
     pub f: f64,
     /// KKT residuals at the iterate.
     pub kkt: KktResiduals,
-    /// Accepted step length.
+    /// Accepted step length (NaN in an iteration that ended the solve before its line
+    /// search, a converged one say).
     pub alpha: f64,
     /// `|d|_inf`.
     pub step: f64,
@@ -943,6 +944,9 @@ impl<Q: QpSolver> Sqp<Q> {
         };
         st.prev = Some((st.x.clone(), grad_l_new));
         st.x = pt.x.clone();
+        if let Some(it) = st.last_iteration.as_mut() {
+            it.alpha = alpha;
+        }
         if alpha < STALL_ALPHA {
             if st.short_steps == 0 {
                 st.f_before_short = st.cur.f;

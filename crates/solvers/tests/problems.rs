@@ -546,6 +546,13 @@ fn hs71_under_argmin_executor_matches_the_direct_call() {
     let (direct, logged) = solve_logged(&mut Sqp::new(SqpSettings::default()), &mut hs71(), &x0);
     let direct_f: Vec<f64> = logged.iter().map(|it| it.f).collect();
     assert!(direct.status.is_converged(), "{:?}", direct.status);
+    // each step's accepted length is logged; the converged iteration took none
+    let (last, steps) = logged.split_last().unwrap();
+    assert!(last.alpha.is_nan(), "{last:?}");
+    assert!(!steps.is_empty());
+    for it in steps {
+        assert!(it.alpha > 0.0 && it.alpha <= 1.0, "{it:?}");
+    }
 
     let log = Arc::new(Mutex::new(Vec::new()));
     let run = Executor::new(hs71(), ArgminSqp::new(Sqp::new(SqpSettings::default())))
