@@ -62,10 +62,9 @@ fn merit_penalty(mu: f64, gd: f64, dpd: f64, v1: f64, v_inf: f64, y_max: f64) ->
     let mut mu = mu;
     if v1 > 0.0 {
         let need = (gd + 0.5 * dpd.max(0.0)) / (0.5 * v1);
-        mu = need
-            .max(1e-6)
-            .max(if need > mu { need } else { 0.5 * mu })
-            .max(need * 1.01);
+        // 1 % above the bound; where the bound is lower, the penalty falls by half at most
+        let floor = if need > mu { 0.0 } else { 0.5 * mu };
+        mu = (1.01 * need).max(1e-6).max(floor);
     }
     if v_inf <= EXACT_PENALTY_VIOLATION {
         mu = mu.max(1.1 * y_max);
