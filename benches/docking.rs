@@ -43,7 +43,7 @@ fn bench(c: &mut Criterion) {
             g.bench_function(BenchmarkId::new(format!("{name}_order{order}"), 50), |b| {
                 b.iter(|| solve(&d, &s).unwrap().tf)
             });
-            // (the port mode's reference takes minutes and ends at its iteration limit)
+            // (the port mode's reference takes most of a minute and stops `Acceptable`)
             if name == "full" && order == 5 {
                 let rs = ReferenceSettings::default();
                 let r = solve_reference(&sol, &rs).expect("reference solve");

@@ -722,7 +722,10 @@ impl<'a, D: Derivatives> IdvdNlp<'a, D> {
     }
 }
 
-/// Call `$self.$f::<N>(...)` with the smallest supported `N >= $n`.
+/// Call `$self.$f::<N>(...)` with the smallest supported `N >= $n`: every multiple of 3 up to
+/// 24, then 32, 36 and [`MAX_FREE`]. Every dual operation costs `O(N)`: the port-mode
+/// docking at order 7 (33 effective variables) plans about 10 % faster at `N = 36` than at
+/// 48 (`docs/performance.md`).
 macro_rules! dispatch {
     ($n:expr, $self:ident . $f:ident :: <N> ( $($arg:expr),* )) => {
         match $n {
@@ -735,6 +738,7 @@ macro_rules! dispatch {
             19..=21 => $self.$f::<21>($($arg),*),
             22..=24 => $self.$f::<24>($($arg),*),
             25..=32 => $self.$f::<32>($($arg),*),
+            33..=36 => $self.$f::<36>($($arg),*),
             _ => $self.$f::<48>($($arg),*),
         }
     };
