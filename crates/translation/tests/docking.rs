@@ -209,3 +209,59 @@ fn the_pseudospectral_docking_flies_and_bounds_the_plan_from_below() {
         sol.tf
     );
 }
+
+/// The planner's dual-number Jacobian of the coupled model equals central differences of its
+/// constraints, at order 7 in port mode (33 effective variables: the widest problem the
+/// docking plans, with duals of width 36).
+#[test]
+fn the_port_mode_jacobian_at_order_7_matches_differences() {
+    use flatness_core::problem::FlatProblem;
+    use flatness_core::trajectory::linspace;
+    use flatness_core::SpeedLawKind;
+    use nalgebra::DMatrix;
+    use solvers::idvd::{starts, Duals, IdvdNlp, Layout, Objective};
+    use solvers::{Jacobian, Nlp};
+    use translation::docking::DockingProblem;
+
+    let d = Docking::literature(DockingMode::Port {
+        q_dock: Quat::new(Q_DOCK[0], Q_DOCK[1], Q_DOCK[2], Q_DOCK[3]),
+    });
+    let p = DockingProblem::new(&d, 7, 2000.0).unwrap();
+    let layout = Layout::new(p.boundary_len(), SpeedLawKind::Eq20, &[]).unwrap();
+    assert_eq!(layout.free().len(), 33);
+    let x = starts(&p, &layout, 1, 1, false).unwrap().remove(0);
+    let hints = p.hints();
+    let duals = Duals(&p);
+    let mut nlp = IdvdNlp::new(&duals, &layout, Objective::Time, linspace(9));
+    let dims = nlp.dims();
+    let mut c = vec![0.0; dims.m_in];
+    let mut c_eq = vec![0.0; dims.m_eq];
+    nlp.eval(&x, &mut c_eq, &mut c).unwrap();
+    let rows: Vec<usize> = (0..dims.m_in).collect();
+    let mut je = DMatrix::zeros(dims.m_eq, x.len());
+    let mut j = DMatrix::zeros(rows.len(), x.len());
+    nlp.jacobian(&x, &rows, &mut je, &mut j).unwrap();
+    // (steps of 1e-4 of each variable's scale: truncation below 3e-5 relative, while smaller
+    // steps meet rounding in the rows of the end point)
+    let mut worst = 0.0f64;
+    for col in 0..x.len() {
+        let i = layout.free()[col];
+        let scale = if i < layout.boundary_len() {
+            hints.boundary_scale[i]
+        } else {
+            hints.speed_scale
+        };
+        let h = 1e-4 * x[col].abs().max(scale);
+        let (mut xp, mut xm) = (x.clone(), x.clone());
+        xp[col] += h;
+        xm[col] -= h;
+        let (mut cp, mut cm) = (c.clone(), c.clone());
+        nlp.eval(&xp, &mut c_eq.clone(), &mut cp).unwrap();
+        nlp.eval(&xm, &mut c_eq.clone(), &mut cm).unwrap();
+        for r in 0..rows.len() {
+            let fd = (cp[r] - cm[r]) / (2.0 * h);
+            worst = worst.max((j[(r, col)] - fd).abs() / (1.0 + fd.abs()));
+        }
+    }
+    assert!(worst < 2e-4, "largest relative difference {worst:e}");
+}
