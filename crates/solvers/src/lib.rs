@@ -67,6 +67,7 @@ pub mod idvd;
 mod line_search;
 mod nlp;
 mod ocp;
+mod penalty;
 mod pseudospectral;
 mod qp;
 mod scaled;
@@ -84,6 +85,7 @@ pub use nlp::{
     BlockHessian, Gradient, Jacobian, LagrangianHessian, Nlp, NlpDims, Screening, SparseJacobian,
 };
 pub use ocp::OptimalControlProblem;
+pub use penalty::PenaltyRule;
 pub use pseudospectral::{
     Collocation, MultiplierGuess, NodeTrajectory, Pseudospectral, PseudospectralNlp,
     PseudospectralSolution, MAX_NODE_DIM,

@@ -3,10 +3,9 @@
 //! second-order correction after a rejected full step (against the Maratos effect;
 //! Nocedal & Wright, Numerical Optimization, 2nd ed., Sec. 15.4 and 18.3).
 //!
-//! The penalty `mu` and the second-order step itself are each solver's: the dense SQP keeps
-//! `mu` above the largest QP multiplier and re-solves its dense QP, the sparse one takes the
-//! smallest `mu` that makes the step a descent direction (Nocedal & Wright, Eq. 18.36) and
-//! re-solves its factorised sparse QP.
+//! The penalty `mu` follows one of the rules of [`crate::penalty`] (the dense SQP's by its
+//! settings, the sparse SQP's the descent bound); the second-order step itself is each
+//! solver's: the dense SQP re-solves its dense QP, the sparse one its factorised sparse QP.
 
 /// How the step length shrinks after a rejected trial.
 #[derive(Debug, Clone, Copy, PartialEq)]

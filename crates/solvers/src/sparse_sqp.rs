@@ -29,6 +29,7 @@ use crate::condensed::{CondensedQp, Condensing};
 use crate::error::{in_unit_interval, non_negative, positive};
 use crate::line_search::{Ask, Backtracking, MeritSlope, Shrink, Trial};
 use crate::nlp::{BlockHessian, Gradient, NlpDims, SparseJacobian};
+use crate::penalty;
 use crate::sparse::{add_transpose_times, CscPattern};
 use crate::sqp::{Iteration, KktResiduals, SqpResult, SqpStatus};
 use crate::SolverError;
@@ -40,38 +41,6 @@ use serde::{Deserialize, Serialize};
 const ACTIVE_MULTIPLIER: f64 = 1e-7;
 /// Tolerance of the active-set QP's check against the full QP.
 const ACTIVE_SET_TOL: f64 = 1e-8;
-/// Largest constraint violation at which the l1 merit's penalty is kept above the
-/// multipliers ([`merit_penalty`]).
-const EXACT_PENALTY_VIOLATION: f64 = 1e-6;
-
-/// The penalty `mu` of the l1 merit function `f + mu |c|_1` for a QP step of directional
-/// derivative `gd` and curvature `dpd`, from the previous penalty `mu`, at a point of
-/// violation `v1` (l1 norm) and `v_inf` (largest), the QP's constraint multipliers at most
-/// `y_max` in magnitude.
-///
-/// Nocedal & Wright (18.36): the smallest penalty for which the step is a descent direction
-/// with margin is `(g'd + d'Pd/2) / ((1 - 0.5) |c|_1)`; the penalty follows it each
-/// iteration (halving at most, not only increasing), so early multiplier spikes do not
-/// freeze the steps. Below the multipliers, though, the merit is not exact (Nocedal &
-/// Wright, Theorem 17.3: a KKT point minimises it for `mu > |y|_inf`), and where the
-/// objective is flat along some direction (a singular arc) its minimisers lie off the
-/// constraints: a nearly feasible iterate then trades feasibility for objective and the
-/// solve wanders. So once the violation is below [`EXACT_PENALTY_VIOLATION`], the penalty is
-/// also kept at `1.1 |y|_inf`.
-fn merit_penalty(mu: f64, gd: f64, dpd: f64, v1: f64, v_inf: f64, y_max: f64) -> f64 {
-    let mut mu = mu;
-    if v1 > 0.0 {
-        let need = (gd + 0.5 * dpd.max(0.0)) / (0.5 * v1);
-        // 1 % above the bound; where the bound is lower, the penalty falls by half at most
-        let floor = if need > mu { 0.0 } else { 0.5 * mu };
-        mu = (1.01 * need).max(1e-6).max(floor);
-    }
-    if v_inf <= EXACT_PENALTY_VIOLATION {
-        mu = mu.max(1.1 * y_max);
-    }
-    mu
-}
-
 /// Settings of [`SparseSqp`]: a setter per field (builder style, like Clarabel's settings
 /// builder) and [`SparseSqpSettings::validate`], which [`SparseSqp::init`] runs.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -707,7 +676,7 @@ impl SparseSqp {
         let gd: f64 = st.g.iter().zip(&dvec).map(|(a, b)| a * b).sum();
         let dpd = qp.curvature(&dvec);
         let y_max = y_new.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-        st.mu = merit_penalty(st.mu, gd, dpd, st.pt.viol1(), st.pt.viol_inf(), y_max);
+        st.mu = penalty::descent_bound(st.mu, gd, dpd, st.pt.viol1(), st.pt.viol_inf(), y_max);
         let phi0 = st.pt.f + st.mu * st.pt.viol1();
         let dphi = gd - st.mu * st.pt.viol1();
         let backtracking = Backtracking {
@@ -1138,23 +1107,6 @@ mod tests {
         for (a, b) in r.x.iter().zip(want) {
             assert!((a - b).abs() < 1e-4, "{:?}", r.x);
         }
-    }
-
-    /// The merit penalty follows the descent bound and may fall below the multipliers far
-    /// from feasibility, but not once the iterate is nearly feasible (the exact penalty).
-    #[test]
-    fn the_merit_penalty_is_exact_near_feasibility() {
-        // a step that needs a small penalty (g'd = -1e-3, |c|_1 = 1e-2), multipliers up to 5
-        let far = merit_penalty(4.0, -1e-3, 0.0, 1e-2, 1e-2, 5.0);
-        assert_eq!(far, 2.0, "halved from 4, below the multipliers");
-        let near = merit_penalty(4.0, -1e-3, 0.0, 1e-8, 1e-8, 5.0);
-        assert!((near - 5.5).abs() < 1e-12, "{near}");
-        // a step that needs more than either
-        let need = (1.0 + 0.5 * 2.0) / (0.5 * 1e-8);
-        let steep = merit_penalty(4.0, 1.0, 2.0, 1e-8, 1e-8, 5.0);
-        assert!((steep - 1.01 * need).abs() < 1e-6 * need, "{steep}");
-        // at a feasible point the descent bound is void, the multipliers still count
-        assert!((merit_penalty(1.0, -1.0, 0.0, 0.0, 0.0, 5.0) - 5.5).abs() < 1e-12);
     }
 
     /// Under argmin's `Executor` the sparse SQP makes the direct call's iterates, and its

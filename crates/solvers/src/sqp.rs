@@ -14,6 +14,7 @@ use crate::error::{in_unit_interval, non_negative, positive};
 use crate::goldfarb_idnani::GoldfarbIdnani;
 use crate::line_search::{Ask, Backtracking, MeritSlope, Shrink, Trial};
 use crate::nlp::{Gradient, Jacobian, Nlp};
+use crate::penalty::{self, PenaltyRule};
 use crate::qp::{DenseQp, QpSolver};
 use crate::sqp_problem::SqpProblem;
 use crate::SolverError;
@@ -155,6 +156,9 @@ pub struct SqpSettings {
     /// of the current one (0 or 1: monotone).
     #[serde(default)]
     pub nonmonotone: usize,
+    /// How the l1 merit's penalty follows the QP's multipliers.
+    #[serde(default)]
+    pub penalty: PenaltyRule,
 }
 
 impl Default for SqpSettings {
@@ -169,6 +173,7 @@ impl Default for SqpSettings {
             stall_window: 0,
             stall_change: 0.0,
             nonmonotone: 0,
+            penalty: PenaltyRule::Monotone,
         }
     }
 }
@@ -204,6 +209,8 @@ impl SqpSettings {
         stall_change: f64;
         /// Set the non-monotone line search's memory (0 or 1: monotone).
         nonmonotone: usize;
+        /// Set the rule of the merit's penalty.
+        penalty: PenaltyRule;
     }
 }
 
@@ -863,11 +870,20 @@ impl<Q: QpSolver> Sqp<Q> {
             .iter()
             .chain(&sol.y_in.as_slice()[..mw])
             .fold(0.0f64, |a, v| a.max(v.abs()));
-        if st.mu < 1.1 * ymax {
-            st.mu = 1.5 * ymax;
-        }
+        let (v1, v_inf) = violation(&st.cur);
+        st.mu = match s.penalty {
+            PenaltyRule::Monotone => penalty::monotone(st.mu, ymax),
+            // (an elastic step predicts the violation to fall by the fraction 1 - xi)
+            PenaltyRule::DescentBound => penalty::descent_bound(
+                st.mu,
+                g.dot(&d),
+                d.dot(&(&st.b * &d)),
+                v1 * (1.0 - xi),
+                v_inf,
+                ymax,
+            ),
+        };
         let mu = st.mu;
-        let (v1, _) = violation(&st.cur);
         let phi0 = st.cur.f + mu * v1;
         if st.history.len() >= s.nonmonotone.max(1) {
             st.history.pop_front();

@@ -4,7 +4,8 @@ use nalgebra::{DMatrix, DVector};
 use proptest::prelude::*;
 use solvers::{
     ClarabelQp, DenseQp, GoldfarbIdnani, Gradient, Iteration, Jacobian, LagrangianHessian, Nlp,
-    NlpDims, QpSolver, SolverError, Sqp, SqpProblem, SqpResult, SqpSettings, SqpStatus,
+    NlpDims, PenaltyRule, QpSolver, SolverError, Sqp, SqpProblem, SqpResult, SqpSettings,
+    SqpStatus,
 };
 
 type Obj = fn(&[f64]) -> f64;
@@ -624,4 +625,52 @@ fn invalid_settings_name_the_field() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("SparseSqpSettings::tol"), "{e}");
+}
+
+#[test]
+fn a_descent_bound_penalty_leaves_an_early_multiplier_spike_behind() {
+    // min x0 + x1 on the circle x0^2 + x1^2 = 2 (solution -(1, 1), multiplier -1/2), started
+    // near the centre, where the constraint's gradient is small and the first QP's
+    // multiplier is about 1e3
+    let problem = || Fns {
+        dims: NlpDims {
+            n: 2,
+            m_eq: 1,
+            m_in: 0,
+        },
+        lb: vec![f64::NEG_INFINITY; 2],
+        ub: vec![f64::INFINITY; 2],
+        f: |x| x[0] + x[1],
+        g: |_, g| {
+            g[0] = 1.0;
+            g[1] = 1.0;
+        },
+        c: |x, ce, _| ce[0] = x[0] * x[0] + x[1] * x[1] - 2.0,
+        j: |x, je, _| {
+            je[(0, 0)] = 2.0 * x[0];
+            je[(0, 1)] = 2.0 * x[1];
+        },
+    };
+    let x0 = [0.01, 0.02];
+    let run = |penalty| {
+        let mut sqp = Sqp::new(SqpSettings::default().max_iter(500).penalty(penalty));
+        solve_logged(&mut sqp, &mut problem(), &x0)
+    };
+    let (descent, log) = run(PenaltyRule::DescentBound);
+    assert!(descent.status.is_converged(), "{:?}", descent.status);
+    assert!(
+        descent.iterations <= 40,
+        "{} iterations",
+        descent.iterations
+    );
+    for v in &descent.x {
+        assert!((v + 1.0).abs() < 1e-6, "{:?}", descent.x);
+    }
+    assert!(log.iter().all(|it| !it.elastic));
+    // the monotone penalty keeps the spike (1.5e3): on the circle a step along it violates
+    // the constraint to second order at that price, and the iterates creep along the
+    // circle, far from the solution after 500 iterations
+    let (monotone, _) = run(PenaltyRule::Monotone);
+    assert_eq!(monotone.status, SqpStatus::MaxIterations);
+    assert!(monotone.x[1] > 0.0, "{:?}", monotone.x);
 }

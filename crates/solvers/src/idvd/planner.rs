@@ -6,7 +6,7 @@ use super::nlp::{DecisionCurves, Derivatives, Duals, HandWritten, IdvdNlp, Movin
 use super::parallel::{par_map, pipelined};
 use super::starts::starts;
 use super::{Feasibility, Objective, Plan, PlanError, PlanSettings, QpBackend};
-use crate::{ClarabelQp, Scaled, Sqp, SqpProblem, SqpSettings, SqpStatus};
+use crate::{ClarabelQp, PenaltyRule, Scaled, Sqp, SqpProblem, SqpSettings, SqpStatus};
 use flatness_core::problem::{FlatProblem, SlackJacobian};
 use flatness_core::trajectory::linspace;
 use flatness_core::SpeedLaw;
@@ -300,6 +300,14 @@ fn run<D: Derivatives>(d: &D, s: &PlanSettings) -> Result<Plan, PlanError> {
             0
         },
         stall_change: COARSE_STALL_CHANGE,
+        // a generated start's first QPs can have multipliers far above the solution's (7e3
+        // against 15 on the docking at order 7): with the monotone penalty the merit then
+        // holds every later step to a small fraction, and the polish creeps to its
+        // iteration limit; the descent bound lets the penalty come down with them (the
+        // fine solves and the exchange rounds keep the user's rule: at their degenerate
+        // points, many more active rows than variables, the monotone one is measured to
+        // converge where the descent bound runs on, docs/docking.md)
+        penalty: PenaltyRule::DescentBound,
         ..polish_sqp.clone()
     };
     // exploration on a coarse grid (the ranking barely depends on N), polishing on `taus`
