@@ -28,7 +28,8 @@ pub struct DockingSettings {
     /// carried over, those of the extra orders taken from its curves (up to the body jerk and
     /// the position's third derivative; higher ones start at zero). The order-`n` plan then
     /// also explores the lower order's branch, which its generated starts can miss (on the
-    /// literature case in full mode, order 7 ends at 200.7 s with it and 204.2 s without).
+    /// literature case in port mode, order 7 ends at 180.1 s with it and 181.9 s without; in
+    /// full mode at 199.2 s either way).
     pub lower_order_start: bool,
     /// The planner's settings.
     pub plan: PlanSettings,
