@@ -473,6 +473,17 @@ fn short_steps_with_a_stagnant_objective_stop_as_stalled() {
 /// Maratos' example: `min 2 (x1^2 + x2^2 - 1) - x1` on the unit circle, solution `(1, 0)`,
 /// where full SQP steps raise the l1 merit near the solution.
 fn maratos() -> Fns {
+    on_unit_circle(
+        |x| 2.0 * (x[0] * x[0] + x[1] * x[1] - 1.0) - x[0],
+        |x, g| {
+            g[0] = 4.0 * x[0] - 1.0;
+            g[1] = 4.0 * x[1];
+        },
+    )
+}
+
+/// `min f(x)` in two unbounded variables on the unit circle `x1^2 + x2^2 = 1`.
+fn on_unit_circle(f: Obj, g: Grad) -> Fns {
     Fns {
         dims: NlpDims {
             n: 2,
@@ -481,11 +492,8 @@ fn maratos() -> Fns {
         },
         lb: vec![f64::NEG_INFINITY; 2],
         ub: vec![f64::INFINITY; 2],
-        f: |x| 2.0 * (x[0] * x[0] + x[1] * x[1] - 1.0) - x[0],
-        g: |x, g| {
-            g[0] = 4.0 * x[0] - 1.0;
-            g[1] = 4.0 * x[1];
-        },
+        f,
+        g,
         c: |x, ce, _| ce[0] = x[0] * x[0] + x[1] * x[1] - 1.0,
         j: |x, je, _| {
             je[(0, 0)] = 2.0 * x[0];
@@ -629,27 +637,17 @@ fn invalid_settings_name_the_field() {
 
 #[test]
 fn a_descent_bound_penalty_leaves_an_early_multiplier_spike_behind() {
-    // min x0 + x1 on the circle x0^2 + x1^2 = 2 (solution -(1, 1), multiplier -1/2), started
-    // near the centre, where the constraint's gradient is small and the first QP's
-    // multiplier is about 1e3
-    let problem = || Fns {
-        dims: NlpDims {
-            n: 2,
-            m_eq: 1,
-            m_in: 0,
-        },
-        lb: vec![f64::NEG_INFINITY; 2],
-        ub: vec![f64::INFINITY; 2],
-        f: |x| x[0] + x[1],
-        g: |_, g| {
-            g[0] = 1.0;
-            g[1] = 1.0;
-        },
-        c: |x, ce, _| ce[0] = x[0] * x[0] + x[1] * x[1] - 2.0,
-        j: |x, je, _| {
-            je[(0, 0)] = 2.0 * x[0];
-            je[(0, 1)] = 2.0 * x[1];
-        },
+    // min x1 + x2 on the unit circle (solution -(1, 1) / sqrt(2), multiplier -1/sqrt(2)),
+    // started near the centre, where the constraint's gradient is small and the first QP's
+    // multiplier is about 5e2
+    let problem = || {
+        on_unit_circle(
+            |x| x[0] + x[1],
+            |_, g| {
+                g[0] = 1.0;
+                g[1] = 1.0;
+            },
+        )
     };
     let x0 = [0.01, 0.02];
     let run = |penalty| {
@@ -664,10 +662,10 @@ fn a_descent_bound_penalty_leaves_an_early_multiplier_spike_behind() {
         descent.iterations
     );
     for v in &descent.x {
-        assert!((v + 1.0).abs() < 1e-6, "{:?}", descent.x);
+        assert!((v + 0.5f64.sqrt()).abs() < 1e-6, "{:?}", descent.x);
     }
     assert!(log.iter().all(|it| !it.elastic));
-    // the monotone penalty keeps the spike (1.5e3): on the circle a step along it violates
+    // the monotone penalty keeps the spike (8e2): on the circle a step along it violates
     // the constraint to second order at that price, and the iterates creep along the
     // circle, far from the solution after 500 iterations
     let (monotone, _) = run(PenaltyRule::Monotone);
