@@ -65,6 +65,7 @@ mod error;
 mod goldfarb_idnani;
 pub mod idvd;
 mod line_search;
+mod multipliers;
 mod nlp;
 mod ocp;
 mod penalty;

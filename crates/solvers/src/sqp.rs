@@ -13,6 +13,7 @@ use crate::clarabel_qp::ClarabelQp;
 use crate::error::{in_unit_interval, non_negative, positive};
 use crate::goldfarb_idnani::GoldfarbIdnani;
 use crate::line_search::{Ask, Backtracking, MeritSlope, Shrink, Trial};
+use crate::multipliers::nonnegative_least_squares;
 use crate::nlp::{Gradient, Jacobian, Nlp};
 use crate::penalty::{self, PenaltyRule};
 use crate::qp::{DenseQp, QpSolver};
@@ -125,6 +126,10 @@ pub struct SqpResult {
     pub last: Vec<f64>,
 }
 
+/// The least-squares multipliers are tried once the QP's stationarity is within this
+/// factor of the tolerance (at a feasible iterate).
+const CERTIFY_WITHIN: f64 = 100.0;
+
 /// Accepted step lengths below this count as short for [`SqpStatus::Stalled`].
 const STALL_ALPHA: f64 = 0.01;
 
@@ -159,6 +164,14 @@ pub struct SqpSettings {
     /// How the l1 merit's penalty follows the QP's multipliers.
     #[serde(default)]
     pub penalty: PenaltyRule,
+    /// Also test the KKT conditions with least-squares multipliers (nonnegative on the
+    /// inequalities; Nocedal & Wright Eq. 12.34) at a feasible iterate whose QP
+    /// multipliers come within 100x of the tolerance: their residual is `B d`, which at a
+    /// degenerate point (more nearly active rows than variables) can stay above the
+    /// tolerance while the conditions hold. Off by default: a solve that would go on can
+    /// leave such a point for a better one (multi-start branches, say).
+    #[serde(default)]
+    pub least_squares_kkt: bool,
 }
 
 impl Default for SqpSettings {
@@ -174,6 +187,7 @@ impl Default for SqpSettings {
             stall_change: 0.0,
             nonmonotone: 0,
             penalty: PenaltyRule::Monotone,
+            least_squares_kkt: false,
         }
     }
 }
@@ -211,6 +225,8 @@ impl SqpSettings {
         nonmonotone: usize;
         /// Set the rule of the merit's penalty.
         penalty: PenaltyRule;
+        /// Also test the KKT conditions with least-squares multipliers, or not.
+        least_squares_kkt: bool;
     }
 }
 
@@ -819,12 +835,31 @@ impl<Q: QpSolver> Sqp<Q> {
             };
             compl = compl.max((sol.y_in[mw + i] * slack).abs());
         }
-        let kkt = KktResiduals {
+        let mut kkt = KktResiduals {
             stationarity: res.amax(),
             feasibility: feas,
             complementarity: compl,
         };
         let scale = 1.0 + st.cur.f.abs();
+        // At a degenerate point the QP's residual, B d, can stay above tolerance while the
+        // KKT conditions hold: test them with the least-squares multipliers
+        // (crate::multipliers) as well.
+        let mut certified = None;
+        let qp_stationary =
+            kkt.stationarity <= s.tol * scale && kkt.complementarity <= s.tol * scale;
+        if feas <= s.feas_tol
+            && !elastic
+            && !qp_stationary
+            && kkt.stationarity <= CERTIFY_WITHIN * s.tol * scale
+            && s.least_squares_kkt
+        {
+            let c_w: Vec<f64> = work.iter().map(|&r| st.cur.c_in[r]).collect();
+            if let Some(c) = least_squares_kkt(g, &j_eq, &j_w, &c_w, st, s.tol * scale) {
+                kkt.stationarity = c.stationarity;
+                kkt.complementarity = c.complementarity;
+                certified = Some(c);
+            }
+        }
         let step = d.amax();
         let better = st.best.as_ref().is_none_or(|bst| {
             if feas <= s.feas_tol {
@@ -845,6 +880,12 @@ impl<Q: QpSolver> Sqp<Q> {
         for (i, b) in st.bound_active.iter_mut().enumerate() {
             *b = sol.y_in[mw + i] > 0.0;
         }
+        if let Some(c) = &certified {
+            st.y_eq.copy_from_slice(&c.y_eq);
+            for (i, &r) in work.iter().enumerate() {
+                st.y_in[r] = c.y_work[i];
+            }
+        }
         st.last_iteration = Some(Iteration {
             k,
             f: st.cur.f,
@@ -856,8 +897,7 @@ impl<Q: QpSolver> Sqp<Q> {
         });
         let converged = feas <= s.feas_tol
             && !elastic
-            && ((kkt.stationarity <= s.tol * scale && kkt.complementarity <= s.tol * scale)
-                || step <= 1e-14 * (1.0 + st.x.amax()));
+            && (qp_stationary || certified.is_some() || step <= 1e-14 * (1.0 + st.x.amax()));
         if converged {
             return Some(SqpStatus::Converged);
         }
@@ -981,4 +1021,83 @@ impl<Q: QpSolver> Sqp<Q> {
         }
         None
     }
+}
+
+/// Multipliers that certify a KKT point (see [`least_squares_kkt`]).
+struct Certificate {
+    y_eq: Vec<f64>,
+    y_work: Vec<f64>,
+    stationarity: f64,
+    complementarity: f64,
+}
+
+/// The KKT conditions at the iterate with the least-squares multipliers instead of the
+/// QP's: `min |g - J_eq' y_eq - J_w' y_w - sum_b s_b e_b y_b|` with `y_w, y_b >= 0`
+/// (Nocedal & Wright Eq. 12.34), over the equality rows and the working rows and bounds
+/// nearly active at the iterate (slack at most `tol / (1 + max|y|)`, so that their
+/// complementarity can meet `tol`). `Some` only when stationarity and complementarity are
+/// both within `tol`.
+fn least_squares_kkt(
+    g: &DVector<f64>,
+    j_eq: &DMatrix<f64>,
+    j_w: &DMatrix<f64>,
+    c_w: &[f64],
+    st: &SqpState,
+    tol: f64,
+) -> Option<Certificate> {
+    let n = g.len();
+    let ymax = st
+        .y_in
+        .iter()
+        .chain(&st.y_eq)
+        .fold(0.0f64, |a, v| a.max(v.abs()));
+    let near = tol / (1.0 + ymax);
+    let rows: Vec<usize> = (0..c_w.len()).filter(|&i| c_w[i] <= near).collect();
+    let bounds: Vec<(usize, f64, f64)> = st
+        .bound_rows
+        .iter()
+        .filter_map(|&(v, sg)| {
+            let slack = if sg > 0.0 {
+                st.x[v] - st.lb[v]
+            } else {
+                st.ub[v] - st.x[v]
+            };
+            (slack <= near).then_some((v, sg, slack))
+        })
+        .collect();
+    let m_eq = j_eq.nrows();
+    let cols = m_eq + rows.len() + bounds.len();
+    let mut a = DMatrix::zeros(n, cols);
+    for i in 0..m_eq {
+        a.column_mut(i).copy_from(&j_eq.row(i).transpose());
+    }
+    for (k, &i) in rows.iter().enumerate() {
+        a.column_mut(m_eq + k).copy_from(&j_w.row(i).transpose());
+    }
+    for (k, &(v, sg, _)) in bounds.iter().enumerate() {
+        a[(v, m_eq + rows.len() + k)] = sg;
+    }
+    let free: Vec<bool> = (0..cols).map(|j| j < m_eq).collect();
+    let y = nonnegative_least_squares(&a, g, &free)?;
+    let stationarity = (g - &a * &y).amax();
+    let mut complementarity = 0.0f64;
+    for (k, &i) in rows.iter().enumerate() {
+        complementarity = complementarity.max((y[m_eq + k] * c_w[i]).abs());
+    }
+    for (k, &(_, _, slack)) in bounds.iter().enumerate() {
+        complementarity = complementarity.max((y[m_eq + rows.len() + k] * slack).abs());
+    }
+    if stationarity > tol || complementarity > tol {
+        return None;
+    }
+    let mut y_work = vec![0.0; c_w.len()];
+    for (k, &i) in rows.iter().enumerate() {
+        y_work[i] = y[m_eq + k];
+    }
+    Some(Certificate {
+        y_eq: y.rows(0, m_eq).iter().copied().collect(),
+        y_work,
+        stationarity,
+        complementarity,
+    })
 }

@@ -672,3 +672,49 @@ fn a_descent_bound_penalty_leaves_an_early_multiplier_spike_behind() {
     assert_eq!(monotone.status, SqpStatus::MaxIterations);
     assert!(monotone.x[1] > 0.0, "{:?}", monotone.x);
 }
+
+/// A point within tolerance of a KKT point whose QP multipliers miss it: min
+/// `x1^2 / 2 + c x1 x2` on `x2 = 0` at `x1 = 5e-7` (stationary to `|g1| = 5e-7`, within the
+/// tolerance 1e-6), with the Hessian hint `[[1, c], [c, c^2 + 1]]`, `c = 100`. The QP's
+/// step `d1 = -g1` leaves the residual `B d = (g1, c g1)`, 5e-5; the least-squares
+/// multiplier `y = g2` leaves `g1`, so with `SqpSettings::least_squares_kkt` the first
+/// iteration certifies the point (the QP multipliers alone take a second iteration, at
+/// `x1 = 0`).
+#[test]
+fn least_squares_multipliers_certify_a_point_the_qp_multipliers_miss() {
+    const C: f64 = 100.0;
+    let mut p = Fns {
+        dims: NlpDims {
+            n: 2,
+            m_eq: 1,
+            m_in: 0,
+        },
+        lb: vec![f64::NEG_INFINITY; 2],
+        ub: vec![f64::INFINITY; 2],
+        f: |x| 0.5 * x[0] * x[0] + C * x[0] * x[1],
+        g: |x, g| {
+            g[0] = x[0] + C * x[1];
+            g[1] = C * x[0];
+        },
+        c: |x, ce, _| ce[0] = x[1],
+        j: |_, je, _| je[(0, 1)] = 1.0,
+    };
+    let hint = [1.0, C, C, C * C + 1.0];
+    let x0 = [5e-7, 0.0];
+    let mut solve = |least_squares: bool| {
+        let s = SqpSettings::default()
+            .tol(1e-6)
+            .least_squares_kkt(least_squares);
+        Sqp::new(s).solve_with(SqpProblem::new(&mut p), &x0, Some(&hint))
+    };
+    let qp_only = solve(false);
+    assert_eq!(qp_only.status, SqpStatus::Converged);
+    assert_eq!(qp_only.iterations, 2, "{qp_only:?}");
+    let r = solve(true);
+    assert_eq!(r.status, SqpStatus::Converged);
+    assert_eq!(r.iterations, 1, "{r:?}");
+    assert_eq!(r.x, x0);
+    assert!(r.kkt.stationarity <= 1e-6, "{:?}", r.kkt);
+    // the multiplier of x2 = 0 is g2 = c x1
+    assert!((r.y_eq[0] - C * x0[0]).abs() < 1e-12, "{:?}", r.y_eq);
+}

@@ -440,7 +440,16 @@ fn run<D: Derivatives>(d: &D, s: &PlanSettings) -> Result<Plan, PlanError> {
     let ((best_start, mut run), mut checked) = best.ok_or(PlanError::NoStart)?;
     let mut refinements = 0;
     if s.feasibility == Feasibility::Continuous {
-        let mut row_sqp = s.sqp.clone();
+        // The rounds' solves end at degenerate points (a moving row's neighbours active
+        // with it, maxima on saturated arcs) where the QP multipliers' residual stays above
+        // the tolerance: they also accept the least-squares multipliers' certificate (the
+        // exploration, polish and fine solves do not, so that a start may still go on to a
+        // better branch: docs/docking.md)
+        let round_sqp = SqpSettings {
+            least_squares_kkt: true,
+            ..s.sqp.clone()
+        };
+        let mut row_sqp = round_sqp.clone();
         // (the user's own stall test where one is set)
         if row_sqp.stall_window == 0 {
             row_sqp.stall_window = ROW_STALL_WINDOW;
@@ -467,7 +476,11 @@ fn run<D: Derivatives>(d: &D, s: &PlanSettings) -> Result<Plan, PlanError> {
                 &rows,
                 &run.x.clone(),
                 Some(&run.hessian),
-                if rows.is_empty() { &s.sqp } else { &row_sqp },
+                if rows.is_empty() {
+                    &round_sqp
+                } else {
+                    &row_sqp
+                },
                 false,
             );
             iterations += next.iterations;
@@ -490,7 +503,7 @@ fn run<D: Derivatives>(d: &D, s: &PlanSettings) -> Result<Plan, PlanError> {
                     &[],
                     &run.x.clone(),
                     Some(&run.hessian),
-                    &s.sqp,
+                    &round_sqp,
                     false,
                 );
                 iterations += next.iterations;
