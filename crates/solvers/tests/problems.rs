@@ -61,6 +61,19 @@ impl Jacobian for Fns {
     }
 }
 
+/// A problem in two unbounded variables with `m_eq` equality and `m_in` inequality rows.
+fn two_unbounded(m_eq: usize, m_in: usize, f: Obj, g: Grad, c: Cons, j: Jac) -> Fns {
+    Fns {
+        dims: NlpDims { n: 2, m_eq, m_in },
+        lb: vec![f64::NEG_INFINITY; 2],
+        ub: vec![f64::INFINITY; 2],
+        f,
+        g,
+        c,
+        j,
+    }
+}
+
 /// The SQP driven step by step ([`Sqp::init`], [`Sqp::next_iter`]) with the log of every
 /// iteration that solved a QP.
 fn solve_logged<P: Gradient + Jacobian>(
@@ -214,31 +227,26 @@ fn infeasible_problem_is_reported() {
 #[test]
 fn degenerate_dependent_active_constraints() {
     // min x^2 + y^2 s.t. x >= 1, 2x >= 2 (same), x + y >= 1: three active rows at (1, 0)
-    let mut p = Fns {
-        dims: NlpDims {
-            n: 2,
-            m_eq: 0,
-            m_in: 3,
-        },
-        lb: vec![f64::NEG_INFINITY; 2],
-        ub: vec![f64::INFINITY; 2],
-        f: |x| x[0] * x[0] + x[1] * x[1],
-        g: |x, g| {
+    let mut p = two_unbounded(
+        0,
+        3,
+        |x| x[0] * x[0] + x[1] * x[1],
+        |x, g| {
             g[0] = 2.0 * x[0];
             g[1] = 2.0 * x[1];
         },
-        c: |x, _, ci| {
+        |x, _, ci| {
             ci[0] = x[0] - 1.0;
             ci[1] = 2.0 * x[0] - 2.0;
             ci[2] = x[0] + x[1] - 1.0;
         },
-        j: |_, _, ji| {
+        |_, _, ji| {
             ji[(0, 0)] = 1.0;
             ji[(1, 0)] = 2.0;
             ji[(2, 0)] = 1.0;
             ji[(2, 1)] = 1.0;
         },
-    };
+    );
     let r = Sqp::new(SqpSettings::default()).solve(&mut p, &[3.0, 2.0]);
     assert!(r.status.is_converged(), "{:?}", r.status);
     assert!((r.x[0] - 1.0).abs() < 1e-8 && r.x[1].abs() < 1e-8);
@@ -248,30 +256,25 @@ fn degenerate_dependent_active_constraints() {
 fn active_set_changes_along_the_path() {
     // min (x-2)^2 + (y-1)^2 s.t. x^2 <= y, x + y <= 2: solution (1, 1), both active;
     // the start (0, 3) has the second row violated and the first inactive.
-    let mut p = Fns {
-        dims: NlpDims {
-            n: 2,
-            m_eq: 0,
-            m_in: 2,
-        },
-        lb: vec![f64::NEG_INFINITY; 2],
-        ub: vec![f64::INFINITY; 2],
-        f: |x| (x[0] - 2.0).powi(2) + (x[1] - 1.0).powi(2),
-        g: |x, g| {
+    let mut p = two_unbounded(
+        0,
+        2,
+        |x| (x[0] - 2.0).powi(2) + (x[1] - 1.0).powi(2),
+        |x, g| {
             g[0] = 2.0 * (x[0] - 2.0);
             g[1] = 2.0 * (x[1] - 1.0);
         },
-        c: |x, _, ci| {
+        |x, _, ci| {
             ci[0] = x[1] - x[0] * x[0];
             ci[1] = 2.0 - x[0] - x[1];
         },
-        j: |x, _, ji| {
+        |x, _, ji| {
             ji[(0, 0)] = -2.0 * x[0];
             ji[(0, 1)] = 1.0;
             ji[(1, 0)] = -1.0;
             ji[(1, 1)] = -1.0;
         },
-    };
+    );
     let (r, log) = solve_logged(&mut Sqp::new(SqpSettings::default()), &mut p, &[0.0, 3.0]);
     assert!(r.status.is_converged(), "{:?}", r.status);
     assert!(
@@ -434,21 +437,18 @@ fn exact_hessian() {
 fn short_steps_with_a_stagnant_objective_stop_as_stalled() {
     // min x^2 + y^2 with an Armijo constant of nearly 1: only steps of about 1e-6 pass the
     // line search, so the objective creeps (the pattern the stall test is for)
-    let problem = || Fns {
-        dims: NlpDims {
-            n: 2,
-            m_eq: 0,
-            m_in: 0,
-        },
-        lb: vec![f64::NEG_INFINITY; 2],
-        ub: vec![f64::INFINITY; 2],
-        f: |x| x[0] * x[0] + x[1] * x[1],
-        g: |x, g| {
-            g[0] = 2.0 * x[0];
-            g[1] = 2.0 * x[1];
-        },
-        c: |_, _, _| {},
-        j: |_, _, _| {},
+    let problem = || {
+        two_unbounded(
+            0,
+            0,
+            |x| x[0] * x[0] + x[1] * x[1],
+            |x, g| {
+                g[0] = 2.0 * x[0];
+                g[1] = 2.0 * x[1];
+            },
+            |_, _, _| {},
+            |_, _, _| {},
+        )
     };
     let settings = SqpSettings {
         armijo: 1.0 - 1e-6,
@@ -484,22 +484,17 @@ fn maratos() -> Fns {
 
 /// `min f(x)` in two unbounded variables on the unit circle `x1^2 + x2^2 = 1`.
 fn on_unit_circle(f: Obj, g: Grad) -> Fns {
-    Fns {
-        dims: NlpDims {
-            n: 2,
-            m_eq: 1,
-            m_in: 0,
-        },
-        lb: vec![f64::NEG_INFINITY; 2],
-        ub: vec![f64::INFINITY; 2],
+    two_unbounded(
+        1,
+        0,
         f,
         g,
-        c: |x, ce, _| ce[0] = x[0] * x[0] + x[1] * x[1] - 1.0,
-        j: |x, je, _| {
+        |x, ce, _| ce[0] = x[0] * x[0] + x[1] * x[1] - 1.0,
+        |x, je, _| {
             je[(0, 0)] = 2.0 * x[0];
             je[(0, 1)] = 2.0 * x[1];
         },
-    }
+    )
 }
 
 #[test]
@@ -683,22 +678,17 @@ fn a_descent_bound_penalty_leaves_an_early_multiplier_spike_behind() {
 #[test]
 fn least_squares_multipliers_certify_a_point_the_qp_multipliers_miss() {
     const C: f64 = 100.0;
-    let mut p = Fns {
-        dims: NlpDims {
-            n: 2,
-            m_eq: 1,
-            m_in: 0,
-        },
-        lb: vec![f64::NEG_INFINITY; 2],
-        ub: vec![f64::INFINITY; 2],
-        f: |x| 0.5 * x[0] * x[0] + C * x[0] * x[1],
-        g: |x, g| {
+    let mut p = two_unbounded(
+        1,
+        0,
+        |x| 0.5 * x[0] * x[0] + C * x[0] * x[1],
+        |x, g| {
             g[0] = x[0] + C * x[1];
             g[1] = C * x[0];
         },
-        c: |x, ce, _| ce[0] = x[1],
-        j: |_, je, _| je[(0, 1)] = 1.0,
-    };
+        |x, ce, _| ce[0] = x[1],
+        |_, je, _| je[(0, 1)] = 1.0,
+    );
     let hint = [1.0, C, C, C * C + 1.0];
     let x0 = [5e-7, 0.0];
     let mut solve = |least_squares: bool| {
