@@ -133,6 +133,10 @@ const CERTIFY_WITHIN: f64 = 100.0;
 /// Accepted step lengths below this count as short for [`SqpStatus::Stalled`].
 const STALL_ALPHA: f64 = 0.01;
 
+/// Accepted step lengths at or below this count as cut for
+/// [`SqpSettings::restart_after_cuts`].
+const CUT_ALPHA: f64 = 0.05;
+
 /// SQP settings: a setter per field (builder style, like Clarabel's settings builder) and
 /// [`SqpSettings::validate`], which [`Sqp::init`] runs.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -172,6 +176,13 @@ pub struct SqpSettings {
     /// leave such a point for a better one (multi-start branches, say).
     #[serde(default)]
     pub least_squares_kkt: bool,
+    /// Restart the quasi-Newton model at the identity after this many consecutive
+    /// iterations whose accepted step was cut to at most 0.05 by the line search (0:
+    /// never). A model carried over from a solve with other active rows (a warm start) can
+    /// be flat where the new rows curve: its QP steps then leave the region where the
+    /// linearisation holds, and the short steps the merit accepts hardly correct the model.
+    #[serde(default)]
+    pub restart_after_cuts: usize,
 }
 
 impl Default for SqpSettings {
@@ -188,6 +199,7 @@ impl Default for SqpSettings {
             nonmonotone: 0,
             penalty: PenaltyRule::Monotone,
             least_squares_kkt: false,
+            restart_after_cuts: 0,
         }
     }
 }
@@ -227,6 +239,8 @@ impl SqpSettings {
         penalty: PenaltyRule;
         /// Also test the KKT conditions with least-squares multipliers, or not.
         least_squares_kkt: bool;
+        /// Set the run of cut steps after which the quasi-Newton model restarts (0: never).
+        restart_after_cuts: usize;
     }
 }
 
@@ -404,6 +418,8 @@ pub struct SqpState {
     /// consecutive short steps and the objective before them
     short_steps: usize,
     f_before_short: f64,
+    /// consecutive steps cut to at most [`CUT_ALPHA`]
+    cut_steps: usize,
     /// (f, violation) of the last accepted iterates, for the non-monotone reference
     history: VecDeque<(f64, f64)>,
     /// iterations a row violated at a rejected full step stays in the working set
@@ -611,6 +627,7 @@ impl<Q: QpSolver> Sqp<Q> {
             jacobians: 0,
             short_steps: 0,
             f_before_short: f64::INFINITY,
+            cut_steps: 0,
             history: VecDeque::new(),
             sticky: vec![0; m_in],
             bound_rows,
@@ -1012,6 +1029,16 @@ impl<Q: QpSolver> Sqp<Q> {
             st.short_steps = 0;
         }
         st.cur = pt;
+        st.cut_steps = if alpha <= CUT_ALPHA {
+            st.cut_steps + 1
+        } else {
+            0
+        };
+        if s.restart_after_cuts > 0 && st.cut_steps >= s.restart_after_cuts {
+            st.b = identity;
+            st.prev = None;
+            st.cut_steps = 0;
+        }
         if s.stall_window > 0
             && st.short_steps >= s.stall_window
             && (st.f_before_short - st.cur.f).abs() <= s.stall_change * (1.0 + st.cur.f.abs())

@@ -708,3 +708,41 @@ fn least_squares_multipliers_certify_a_point_the_qp_multipliers_miss() {
     // the multiplier of x2 = 0 is g2 = c x1
     assert!((r.y_eq[0] - C * x0[0]).abs() < 1e-12, "{:?}", r.y_eq);
 }
+
+/// A flat warm-start model (Hessian hint `1e-6 I`) on `min -x1` in the band
+/// `0.01 - (x2 - x1^2)^2 >= 0` along a parabola, `x1 <= 10`, from the origin: the QP steps
+/// head for `x1 = 10` at once and the line search cuts them to the band. With
+/// `SqpSettings::restart_after_cuts` the model restarts after each run of 3 cut steps; both
+/// solves reach the corner `x1 = 10` inside the band, by different paths.
+#[test]
+fn a_run_of_cut_steps_restarts_the_quasi_newton_model() {
+    let mut p = two_unbounded(
+        0,
+        1,
+        |x| -x[0],
+        |_, g| {
+            g[0] = -1.0;
+            g[1] = 0.0;
+        },
+        |x, _, ci| ci[0] = 0.01 - (x[1] - x[0] * x[0]).powi(2),
+        |x, _, ji| {
+            let e = x[1] - x[0] * x[0];
+            ji[(0, 0)] = 4.0 * e * x[0];
+            ji[(0, 1)] = -2.0 * e;
+        },
+    );
+    p.ub[0] = 10.0;
+    let hint = [1e-6, 0.0, 0.0, 1e-6];
+    let mut solve = |restart: usize| {
+        let s = SqpSettings::default().restart_after_cuts(restart);
+        Sqp::new(s).solve_with(SqpProblem::new(&mut p), &[0.0, 0.0], Some(&hint))
+    };
+    let kept = solve(0);
+    let restarted = solve(3);
+    for r in [&kept, &restarted] {
+        assert_eq!(r.status, SqpStatus::Converged, "{r:?}");
+        assert!((r.x[0] - 10.0).abs() < 1e-9, "{:?}", r.x);
+        assert!((r.x[1] - 100.0).abs() <= 0.1 + 1e-9, "{:?}", r.x);
+    }
+    assert_ne!(kept.iterations, restarted.iterations);
+}

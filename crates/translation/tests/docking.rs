@@ -91,6 +91,22 @@ fn order_7_docks_earlier_than_order_5_in_full_mode() {
     assert!(high.tf < low.tf, "order 7 {} order 5 {}", high.tf, low.tf);
 }
 
+/// The port mode at order 7: the exchange round that adds its better branch's moving rows
+/// starts with the fine solve's quasi-Newton model, whose steps the line search keeps
+/// cutting until the model restarts (`SqpSettings::restart_after_cuts`; kept, it crept
+/// about 730 cut steps, 1511 iterations in all).
+#[test]
+fn the_port_mode_at_order_7_docks_earlier_than_order_5_without_a_creep() {
+    let d = Docking::literature(DockingMode::Port {
+        q_dock: full().q_dock(),
+    });
+    let low = solve(&d, &settings(5, 50)).unwrap();
+    let high = solve(&d, &settings(7, 50)).unwrap();
+    assert_docks(&d, &high);
+    assert!(high.tf < low.tf, "order 7 {} order 5 {}", high.tf, low.tf);
+    assert!(high.iterations < 1100, "{} iterations", high.iterations);
+}
+
 #[test]
 fn the_exact_model_with_the_frame_rotation_docks() {
     let mut d = Docking::literature(full());

@@ -35,6 +35,11 @@ const COARSE_STALL_CHANGE: f64 = 1e-6;
 const ROW_STALL_WINDOW: usize = 5;
 /// Relative objective change below which a round with moving rows counts as stagnant.
 const ROW_STALL_CHANGE: f64 = 1e-9;
+/// The exchange rounds restart their warm-started quasi-Newton model after this many
+/// consecutive cut line-search steps (`SqpSettings::restart_after_cuts`): new moving rows
+/// curve where the fine solve's model is flat, and with it the docking's port mode at
+/// order 7 crept 730 steps cut to 1e-2 (docs/docking.md).
+const ROUND_RESTART_AFTER_CUTS: usize = 10;
 /// Coarse-grid branches within this relative objective of the coarse winner are also
 /// solved on the evaluation points.
 const REFINE_MARGIN: f64 = 2e-3;
@@ -445,8 +450,14 @@ fn run<D: Derivatives>(d: &D, s: &PlanSettings) -> Result<Plan, PlanError> {
         // the tolerance: they also accept the least-squares multipliers' certificate (the
         // exploration, polish and fine solves do not, so that a start may still go on to a
         // better branch: docs/docking.md)
+        // Their warm start's quasi-Newton model was built with other active rows: where its
+        // steps keep being cut, it restarts (the user's own run length where one is set).
         let round_sqp = SqpSettings {
             least_squares_kkt: true,
+            restart_after_cuts: match s.sqp.restart_after_cuts {
+                0 => ROUND_RESTART_AFTER_CUTS,
+                n => n,
+            },
             ..s.sqp.clone()
         };
         let mut row_sqp = round_sqp.clone();
