@@ -433,6 +433,13 @@ pub struct SqpState {
 }
 
 impl SqpState {
+    /// Restart the quasi-Newton model at the identity (and drop the pair of the last
+    /// update).
+    fn restart_model(&mut self) {
+        self.b = DMatrix::identity(self.n, self.n);
+        self.prev = None;
+    }
+
     /// Iterations made so far.
     pub fn iterations(&self) -> usize {
         self.iterations
@@ -806,8 +813,7 @@ impl<Q: QpSolver> Sqp<Q> {
             Ok(sol) => sol,
             Err(SolverError::NotPositiveDefinite) if st.b != identity => {
                 // rounding destroyed positive definiteness: restart the quasi-Newton model
-                st.b = identity;
-                st.prev = None;
+                st.restart_model();
                 return None;
             }
             Err(SolverError::QpInfeasible) | Err(SolverError::QpFailed(_)) => {
@@ -823,8 +829,7 @@ impl<Q: QpSolver> Sqp<Q> {
                     Err(_) if st.b != identity => {
                         // an ill-conditioned quasi-Newton model can make even the elastic
                         // QP fail numerically: restart the model and try again
-                        st.b = identity;
-                        st.prev = None;
+                        st.restart_model();
                         return None;
                     }
                     Err(e) => return Some(SqpStatus::QpFailure(e.to_string())),
@@ -1009,8 +1014,7 @@ impl<Q: QpSolver> Sqp<Q> {
         let (accepted, alpha) = backtracking.search(&slope, points);
         let Some(pt) = accepted else {
             if st.b != identity {
-                st.b = identity;
-                st.prev = None;
+                st.restart_model();
                 return None;
             }
             return Some(SqpStatus::LineSearchFailure);
@@ -1035,8 +1039,7 @@ impl<Q: QpSolver> Sqp<Q> {
             0
         };
         if s.restart_after_cuts > 0 && st.cut_steps >= s.restart_after_cuts {
-            st.b = identity;
-            st.prev = None;
+            st.restart_model();
             st.cut_steps = 0;
         }
         if s.stall_window > 0

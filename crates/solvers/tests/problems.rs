@@ -80,9 +80,10 @@ fn solve_logged<P: Gradient + Jacobian>(
     sqp: &mut Sqp,
     p: &mut P,
     x0: &[f64],
+    hessian: Option<&[f64]>,
 ) -> (SqpResult, Vec<Iteration>) {
     let mut problem = SqpProblem::new(p);
-    let mut state = match sqp.init(&mut problem, x0, None) {
+    let mut state = match sqp.init(&mut problem, x0, hessian) {
         Ok(state) => state,
         Err(failed) => return (*failed, vec![]),
     };
@@ -275,7 +276,12 @@ fn active_set_changes_along_the_path() {
             ji[(1, 1)] = -1.0;
         },
     );
-    let (r, log) = solve_logged(&mut Sqp::new(SqpSettings::default()), &mut p, &[0.0, 3.0]);
+    let (r, log) = solve_logged(
+        &mut Sqp::new(SqpSettings::default()),
+        &mut p,
+        &[0.0, 3.0],
+        None,
+    );
     assert!(r.status.is_converged(), "{:?}", r.status);
     assert!(
         (r.x[0] - 1.0).abs() < 1e-7 && (r.x[1] - 1.0).abs() < 1e-7,
@@ -547,7 +553,12 @@ fn hs71_under_argmin_executor_matches_the_direct_call() {
     }
 
     let x0 = [1.0, 5.0, 5.0, 1.0];
-    let (direct, logged) = solve_logged(&mut Sqp::new(SqpSettings::default()), &mut hs71(), &x0);
+    let (direct, logged) = solve_logged(
+        &mut Sqp::new(SqpSettings::default()),
+        &mut hs71(),
+        &x0,
+        None,
+    );
     let direct_f: Vec<f64> = logged.iter().map(|it| it.f).collect();
     assert!(direct.status.is_converged(), "{:?}", direct.status);
     // each step's accepted length is logged; the converged iteration took none
@@ -647,7 +658,7 @@ fn a_descent_bound_penalty_leaves_an_early_multiplier_spike_behind() {
     let x0 = [0.01, 0.02];
     let run = |penalty| {
         let mut sqp = Sqp::new(SqpSettings::default().max_iter(500).penalty(penalty));
-        solve_logged(&mut sqp, &mut problem(), &x0)
+        solve_logged(&mut sqp, &mut problem(), &x0, None)
     };
     let (descent, log) = run(PenaltyRule::DescentBound);
     assert!(descent.status.is_converged(), "{:?}", descent.status);
@@ -712,8 +723,9 @@ fn least_squares_multipliers_certify_a_point_the_qp_multipliers_miss() {
 /// A flat warm-start model (Hessian hint `1e-6 I`) on `min -x1` in the band
 /// `0.01 - (x2 - x1^2)^2 >= 0` along a parabola, `x1 <= 10`, from the origin: the QP steps
 /// head for `x1 = 10` at once and the line search cuts them to the band. With
-/// `SqpSettings::restart_after_cuts` the model restarts after each run of 3 cut steps; both
-/// solves reach the corner `x1 = 10` inside the band, by different paths.
+/// `SqpSettings::restart_after_cuts(3)` the iterates are those of the kept model up to the
+/// third consecutive step cut to 0.05 or less, and the next QP step (on the restarted
+/// model) differs; both solves reach the corner `x1 = 10` inside the band.
 #[test]
 fn a_run_of_cut_steps_restarts_the_quasi_newton_model() {
     let mut p = two_unbounded(
@@ -734,15 +746,25 @@ fn a_run_of_cut_steps_restarts_the_quasi_newton_model() {
     p.ub[0] = 10.0;
     let hint = [1e-6, 0.0, 0.0, 1e-6];
     let mut solve = |restart: usize| {
-        let s = SqpSettings::default().restart_after_cuts(restart);
-        Sqp::new(s).solve_with(SqpProblem::new(&mut p), &[0.0, 0.0], Some(&hint))
+        let mut sqp = Sqp::new(SqpSettings::default().restart_after_cuts(restart));
+        solve_logged(&mut sqp, &mut p, &[0.0, 0.0], Some(&hint))
     };
-    let kept = solve(0);
-    let restarted = solve(3);
+    let (kept, kept_log) = solve(0);
+    let (restarted, restarted_log) = solve(3);
     for r in [&kept, &restarted] {
         assert_eq!(r.status, SqpStatus::Converged, "{r:?}");
         assert!((r.x[0] - 10.0).abs() < 1e-9, "{:?}", r.x);
         assert!((r.x[1] - 100.0).abs() <= 0.1 + 1e-9, "{:?}", r.x);
     }
-    assert_ne!(kept.iterations, restarted.iterations);
+    // the third of the first three consecutive cut steps
+    let third = kept_log
+        .windows(3)
+        .position(|w| w.iter().all(|it| it.alpha <= 0.05))
+        .expect("a run of three cut steps")
+        + 2;
+    let same = |a: &Iteration, b: &Iteration| a.f == b.f && a.step == b.step && a.alpha == b.alpha;
+    for k in 0..=third {
+        assert!(same(&kept_log[k], &restarted_log[k]), "iteration {k}");
+    }
+    assert_ne!(kept_log[third + 1].step, restarted_log[third + 1].step);
 }
