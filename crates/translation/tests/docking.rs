@@ -72,14 +72,21 @@ fn the_port_mode_docks_no_later_than_the_full_mode() {
     assert!(sol.tf < full_sol.tf, "port {} full {}", sol.tf, full_sol.tf);
 }
 
+/// The case in `mode` at orders 5 and 7 (50 points): order 7 docks, and earlier.
+fn orders_5_and_7(mode: DockingMode) -> (DockingSolution, DockingSolution) {
+    let d = Docking::literature(mode);
+    let low = solve(&d, &settings(5, 50)).unwrap();
+    let high = solve(&d, &settings(7, 50)).unwrap();
+    assert_docks(&d, &high);
+    assert!(high.tf < low.tf, "order 7 {} order 5 {}", high.tf, low.tf);
+    (low, high)
+}
+
 /// Order 7 starts from the order-5 plan (raised) among its starts, and its larger family
 /// docks earlier.
 #[test]
 fn order_7_docks_earlier_than_order_5_in_full_mode() {
-    let d = Docking::literature(full());
-    let low = solve(&d, &settings(5, 50)).unwrap();
-    let high = solve(&d, &settings(7, 50)).unwrap();
-    assert_docks(&d, &high);
+    let (low, high) = orders_5_and_7(full());
     assert_eq!(
         high.starts, 5,
         "the generated starts and the raised order-5 plan"
@@ -88,7 +95,6 @@ fn order_7_docks_earlier_than_order_5_in_full_mode() {
         high.iterations > low.iterations,
         "the order-5 iterations are counted"
     );
-    assert!(high.tf < low.tf, "order 7 {} order 5 {}", high.tf, low.tf);
 }
 
 /// The port mode at order 7: the exchange round that adds its better branch's moving rows
@@ -97,13 +103,9 @@ fn order_7_docks_earlier_than_order_5_in_full_mode() {
 /// about 730 cut steps, 1511 iterations in all).
 #[test]
 fn the_port_mode_at_order_7_docks_earlier_than_order_5_without_a_creep() {
-    let d = Docking::literature(DockingMode::Port {
+    let (_, high) = orders_5_and_7(DockingMode::Port {
         q_dock: full().q_dock(),
     });
-    let low = solve(&d, &settings(5, 50)).unwrap();
-    let high = solve(&d, &settings(7, 50)).unwrap();
-    assert_docks(&d, &high);
-    assert!(high.tf < low.tf, "order 7 {} order 5 {}", high.tf, low.tf);
     assert!(high.iterations < 1100, "{} iterations", high.iterations);
 }
 
