@@ -9,6 +9,8 @@
 //!   `q'`, `q''`, `q'''` (checked against num-dual in the tests);
 //! * [`boundary`]: boundary matching for any odd order (Eqs. 24-31 and Section IV.E);
 //! * [`RigidBody`]: inverse dynamics (Eqs. 22-23 corrected) and Euler's equations;
+//! * [`curve_tangent`]: reverse-mode derivatives of the curve's jet and the torque's
+//!   linearisation, for the hand-written Jacobians of models built on the curve;
 //! * [`eigenaxis`]: the bang-bang eigenaxis baseline.
 //!
 //! ```
@@ -39,6 +41,7 @@ pub mod bernstein;
 pub mod bezier;
 pub mod boundary;
 pub mod closed_loop;
+pub mod curve_tangent;
 pub mod eigenaxis;
 pub mod error;
 pub mod exp_log;

@@ -2,11 +2,11 @@
 //! `d omega / d(effective variables)` through the boundary matching once per Jacobian; at
 //! each point the derivatives of the torque components its working rows need with respect
 //! to the factors' `omega` are plain `f64`, in reverse mode through the jet product
-//! ([`super::tangent`]): about 4x cheaper per point than carrying 15 dual components through
+//! ([`crate::curve_tangent`]): about 4x cheaper per point than carrying 15 dual components through
 //! every quaternion product (order 7).
 use super::model::SlewProblem;
-use super::tangent::{Scratch, Tangent, TorqueTangent};
 use crate::boundary::{close_rotation, end_factors, start_factors, BoundaryCondition, EndFactors};
+use crate::curve_tangent::{Scratch, Tangent, TorqueTangent};
 use crate::{AttitudeError, Quat, QuatBezier};
 use flatness_core::problem::SlackJacobian;
 use flatness_core::{CoreError, Quadratic};

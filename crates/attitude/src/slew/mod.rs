@@ -15,7 +15,6 @@
 //! multi-start staging and the continuous mode).
 mod jacobian;
 mod model;
-mod tangent;
 mod verify;
 pub use jacobian::SlewTangent;
 pub use model::{SlewCurves, SlewProblem};

@@ -1,23 +1,24 @@
-//! The Jacobian's inner loop: `q, q', q''` at one grid point together with their
-//! derivatives with respect to the rotation vectors `omega_i` of the Bezier factors, in
-//! plain `f64`, and the torque's linearisation (Eqs. 21-23 corrected) along them.
+//! The reverse-mode tangent of a [`crate::QuatBezier`]'s jet: `q, q', q''` at one point
+//! together with the derivatives of any linear functional of them with respect to the
+//! rotation vectors `omega_i` of the factors, in plain `f64` ([`Tangent`]), and the
+//! torque's linearisation along the jet ([`TorqueTangent`], Eqs. 21-23 corrected). They are
+//! the inner loop of the hand-written Jacobians of the models built on the attitude curve
+//! (the slew's torque rows, the docking's force and torque rows).
 //!
-//! Forward-mode duals over all the NLP's variables carry 9 (order 5) or 15 (order 7)
-//! derivative components through every quaternion product of the curve, although factor
-//! `i` depends on `omega_i` only. Here the jet of the curve of Eq. 7 is the product
-//! `q0 * E_1 * ... * E_n` of factor jets `E_i = [E, b1 E W, b2 E W - rho b1^2 E]`
-//! (Eqs. 15-16 with the half-angle exp of Eq. 9, errata item 3: `E = exp(b0 omega_i / 2)`,
-//! `W = omega_i / 2`, `rho = |omega_i|^2 / 4`; truncated Taylor products, Leibniz rule), so
+//! Forward-mode duals over all the NLP's variables carry every derivative component
+//! through every quaternion product of the curve, although factor `i` depends on `omega_i`
+//! only. Here the jet of the curve of Eq. 7 is the product `q0 * E_1 * ... * E_n` of factor
+//! jets `E_i = [E, b1 E W, b2 E W - rho b1^2 E]` (Eqs. 15-16 with the half-angle exp of
+//! Eq. 9, errata item 3: `E = exp(b0 omega_i / 2)`, `W = omega_i / 2`,
+//! `rho = |omega_i|^2 / 4`; truncated Taylor products, Leibniz rule), so
 //! `d jet / d omega_i = P_{i-1} * dE_i * S_{i+1}` with the prefix products `P` and the suffix
-//! products `S`, in `f64`. The Jacobian runs this in reverse: each torque component the
-//! point's working rows need is a covector on the jet ([`TorqueTangent::covector`]), pulled
-//! back through the prefix and suffix to the factors ([`Tangent::pullback`]): 12 quaternion
-//! products per factor and torque axis instead of 36 per factor for the three forward
-//! directions, and most points of a working set need one or two axes. The chain to the
-//! NLP's variables (`d omega / dx`, from duals through the boundary matching, once per
-//! Jacobian) is applied at the end. Tested against forward-mode duals through the generic
-//! curve and torque, and the reverse mode against the forward tangents (here; the whole
-//! Jacobian, also on a working set of one or two axes per point, in `problem`).
+//! products `S`. A model's row is a covector on the jet (its derivative with respect to
+//! `q, q', q''`, e.g. [`TorqueTangent::covector`]), pulled back through the prefix and suffix to the factors
+//! ([`Tangent::pullback`]): 12 quaternion products per factor and row instead of 36 per
+//! factor for the three forward directions. The chain to the NLP's variables
+//! (`d omega / dx`, from duals through the boundary matching, once per Jacobian) is the
+//! model's. Tested against forward-mode duals through the generic curve, and the reverse
+//! mode against the forward tangents.
 use crate::quaternion::cross;
 use crate::{Quat, RigidBody};
 
@@ -76,7 +77,7 @@ pub struct Tangent {
     factors: Vec<(usize, [f64; 3])>,
 }
 
-/// Reused per-point storage of [`Tangent::jet2`].
+/// Reused per-point storage of [`Tangent::prepare`] for [`Tangent::pullback`].
 #[derive(Default)]
 pub struct Scratch {
     factor: Vec<Jet2>,
@@ -97,7 +98,7 @@ impl Tangent {
         Self { q0, factors }
     }
 
-    /// Curve indices of the factors whose derivatives [`Tangent::jet2`] returns.
+    /// Curve indices of the kept factors, in the order of [`Tangent::pullback`]'s output.
     pub fn indices(&self) -> impl Iterator<Item = usize> + '_ {
         self.factors.iter().map(|f| f.0)
     }
@@ -290,8 +291,8 @@ impl<'a> TorqueTangent<'a> {
     /// Torque component `axis`'s derivative with respect to the jet at a fixed speed law, as
     /// a covector `[g0, g1, g2]`: `dT_axis = sum_o <g_o, d q^(o)>`. With `a = vec(q* q')`,
     /// `b = vec(q* q'')`: `dT = M_a da + M_b db`, `M_b = 2 lambda^2 I`,
-    /// `M_a = 2 lambda lambda' I + 2 lambda ([omega]x I - [I omega]x)` (the `combine` of
-    /// [`TorqueTangent::along`] written as matrices); for a pure `U = [u, 0]`,
+    /// `M_a = 2 lambda lambda' I + 2 lambda ([omega]x I - [I omega]x)` (the `combine` of the
+    /// tests' forward-mode `along` written as matrices); for a pure `U = [u, 0]`,
     /// `<u, vec(p* x)> = <-x U, p>` and `<u, vec(q* y)> = <q U, y>`, so with `U_a, U_b` the
     /// rows `axis` of `M_a, M_b`: `g0 = -q' U_a - q'' U_b`, `g1 = q U_a`, `g2 = q U_b`.
     pub fn covector(&self, axis: usize) -> Jet2 {
