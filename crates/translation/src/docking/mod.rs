@@ -16,11 +16,17 @@
 //! As in the references, the attitude dynamics are written as if the CW frame were inertial
 //! (its rotation at the mean motion is neglected for the attitude); `frame_rotation = true`
 //! is the exact model: attitudes inertial, the CW frame turning at `n` about its z axis.
+//!
+//! [`solve`] plans with the model's hand-written Jacobian ([`DockingTangent`]: duals over
+//! the NLP's variables only up to the curves, then the chain rule through the jets at each
+//! point), tested against forward-mode duals through the generic model.
+mod jacobian;
 mod model;
 mod plan;
 pub mod reference;
 mod target;
 
+pub use jacobian::DockingTangent;
 pub use model::{DockingCurves, DockingProblem, MAX_ORDER};
 pub use plan::{default_plan, solve, DockingCheck, DockingSettings, DockingSolution};
 pub use target::TumblingTarget;

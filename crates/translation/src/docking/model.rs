@@ -181,6 +181,24 @@ impl DockingProblem {
         (q, w, r, v)
     }
 
+    /// The attitude factors that are structurally the identity: the start factor when the
+    /// chaser starts at rest (`omega_1` is proportional to `w0`).
+    pub(crate) fn identity(&self) -> Vec<bool> {
+        let mut identity = vec![false; self.order];
+        identity[0] = self.docking.w0 == [0.0; 3];
+        identity
+    }
+
+    /// The rotation of the CW frame relative to inertial space at `t` with
+    /// `frame_rotation`, the identity without.
+    pub(crate) fn frame_at(&self, t: f64) -> Quat<f64> {
+        if self.docking.frame_rotation {
+            frame(self.docking.mean_motion, t)
+        } else {
+            Quat::identity()
+        }
+    }
+
     /// The curves of a boundary block and speed law.
     pub fn curves_of<T: Scalar>(
         &self,
@@ -236,10 +254,7 @@ impl DockingProblem {
             &law.taylor(T::zero(), k),
             &law.taylor(T::one(), k),
         )?;
-        // (the start factor is the identity when the chaser starts at rest)
-        let mut identity = vec![false; self.order];
-        identity[0] = d.w0 == [0.0; 3];
-        let prepared = PreparedCurve::new(&attitude, &identity);
+        let prepared = PreparedCurve::new(&attitude, &self.identity());
         Ok(DockingCurves {
             attitude,
             prepared,
@@ -257,14 +272,40 @@ impl DockingProblem {
         tau: f64,
         lam: [T; 3],
     ) -> (Quat<T>, [T; 3], [T; 3], [T; 3], [T; 3], [T; 3]) {
+        let attitude = c.prepared.jet2(basis);
+        let p = c.position.jet(T::cst(tau), 2);
+        let time = if self.docking.frame_rotation {
+            c.law.time(T::cst(tau))
+        } else {
+            T::zero()
+        };
+        self.state_of_jets(attitude, [p.d[0], p.d[1], p.d[2]], lam, time)
+    }
+
+    /// [`DockingProblem::state`] from the curves' `tau`-jets at one point: the attitude
+    /// `[q, q', q'']`, the position `[r, r', r'']` and the speed law `lam`, with the time
+    /// at the point (read only with `frame_rotation`). The hand-written Jacobian
+    /// differentiates this with respect to the jets.
+    #[allow(clippy::type_complexity)]
+    pub(crate) fn state_of_jets<T: Scalar>(
+        &self,
+        attitude: [Quat<T>; 3],
+        position: [Vector3<T>; 3],
+        lam: [T; 3],
+        time: T,
+    ) -> (Quat<T>, [T; 3], [T; 3], [T; 3], [T; 3], [T; 3]) {
         let d = &self.docking;
-        let [q0, q1, q2] = c.prepared.jet2(basis);
+        let [q0, q1, q2] = attitude;
         let zero = Quat::new(T::zero(), T::zero(), T::zero(), T::zero());
         let ya = virtual_to_time(&flatness_core::Jet::new([q0, q1, q2, zero], 2), lam);
         let rates = body_rates(&ya);
         let torque = d.chaser_body.torque(rates.omega, rates.alpha);
         let q = ya.d[0];
-        let yp = virtual_to_time(&c.position.jet(T::cst(tau), 2), lam);
+        let zv = Vector3::from_element(T::zero());
+        let yp = virtual_to_time(
+            &flatness_core::Jet::new([position[0], position[1], position[2], zv], 2),
+            lam,
+        );
         let (r, v, a) = (yp.d[0], yp.d[1], yp.d[2]);
         let drift = d.dynamics().drift(&r, &v);
         let m = T::cst(d.mass);
@@ -276,7 +317,7 @@ impl DockingProblem {
         // the thrusters are fixed in the body: F_b = R(q)^T F (with frame_rotation the
         // CW-frame force is turned into the inertial frame first, at t(tau))
         let f_b = if d.frame_rotation {
-            let f_i = frame(d.mean_motion, c.law.time(T::cst(tau))).rotate(f_cw);
+            let f_i = frame(d.mean_motion, time).rotate(f_cw);
             q.conj().rotate(f_i)
         } else {
             q.conj().rotate(f_cw)
@@ -289,6 +330,25 @@ impl DockingProblem {
             f_b,
             torque,
         )
+    }
+
+    /// The slacks of the series (see [`DockingProblem`]) at a point with position `r`,
+    /// body force `f` and torque `t`: the bounds scaled to 1, and the keep-out sphere
+    /// `|r|^2 / r_k^2 - 1`.
+    pub(crate) fn slack_values<T: Scalar>(&self, r: [T; 3], f: [T; 3], t: [T; 3], out: &mut [T]) {
+        let d = &self.docking;
+        for i in 0..3 {
+            let b = d.force_max[i];
+            out[2 * i] = (T::cst(b) - f[i]) * T::cst(1.0 / b);
+            out[2 * i + 1] = (f[i] + T::cst(b)) * T::cst(1.0 / b);
+            let (lo, hi) = (d.torque_bounds.min[i], d.torque_bounds.max[i]);
+            out[6 + 2 * i] = (T::cst(hi) - t[i]) * T::cst(1.0 / hi);
+            out[7 + 2 * i] = (t[i] - T::cst(lo)) * T::cst(-1.0 / lo);
+        }
+        if let Some(rk) = d.keep_out_radius {
+            let rr = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
+            out[12] = rr * T::cst(1.0 / (rk * rk)) - T::one();
+        }
     }
 }
 
@@ -364,20 +424,8 @@ impl FlatProblem for DockingProblem {
         slacks: &mut [T],
         controls: &mut [T],
     ) -> Result<(), CoreError> {
-        let d = &self.docking;
         let (_, _, r, _, f, t) = self.state(c, basis, tau, lam);
-        for i in 0..3 {
-            let b = d.force_max[i];
-            slacks[2 * i] = (T::cst(b) - f[i]) * T::cst(1.0 / b);
-            slacks[2 * i + 1] = (f[i] + T::cst(b)) * T::cst(1.0 / b);
-            let (lo, hi) = (d.torque_bounds.min[i], d.torque_bounds.max[i]);
-            slacks[6 + 2 * i] = (T::cst(hi) - t[i]) * T::cst(1.0 / hi);
-            slacks[7 + 2 * i] = (t[i] - T::cst(lo)) * T::cst(-1.0 / lo);
-        }
-        if let Some(rk) = d.keep_out_radius {
-            let rr = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
-            slacks[12] = rr * T::cst(1.0 / (rk * rk)) - T::one();
-        }
+        self.slack_values(r, f, t, slacks);
         controls[..3].copy_from_slice(&f);
         controls[3..].copy_from_slice(&t);
         Ok(())

@@ -12,7 +12,7 @@ use flatness_core::time_map::virtual_to_time;
 use flatness_core::trajectory::linspace;
 use flatness_core::{Quadratic, Trajectory};
 use serde::Serialize;
-use solvers::idvd::{plan, Feasibility, PlanSettings};
+use solvers::idvd::{plan_with_jacobian, Feasibility, PlanSettings};
 use solvers::OptimalControlProblem;
 use solvers::SqpStatus;
 
@@ -134,7 +134,7 @@ pub fn solve(d: &Docking, s: &DockingSettings) -> Result<DockingSolution, Transf
     let mut span = s.span_factor / probe.hints().speed;
     let (problem, p) = loop {
         let problem = DockingProblem::new(d, s.order, span)?;
-        let p = plan(&problem, &settings)?;
+        let p = plan_with_jacobian(&problem, &settings)?;
         // the target's motion is known only on its propagated span: a plan that ends
         // later is planned again over a span twice its t_f
         if p.tf <= problem.target().span() {
