@@ -56,6 +56,8 @@
 //! ```
 use crate::rng::SplitMix64;
 use crate::{CoreError, Quadratic, Scalar};
+use nalgebra::{Const, U1};
+use num_dual::{Derivative, DualSVec64};
 
 /// Scaling and starting-point hints of a [`FlatProblem`].
 #[derive(Debug, Clone, PartialEq)]
@@ -190,4 +192,30 @@ pub trait SlackJacobian: FlatProblem {
         series: &[bool],
         out: &mut [[f64; N]],
     );
+}
+
+/// The boundary block and speed law of one decision vector with duals over the effective
+/// variables of [`SlackJacobian`]: component `e` seeds the boundary entry `free[e]`, then
+/// components `free.len() ..= free.len() + 2` seed the law's `c0, c1, c2` (`N` is at least
+/// `free.len() + 3`).
+#[allow(clippy::type_complexity)]
+pub fn effective_duals<const N: usize>(
+    boundary: &[f64],
+    free: &[usize],
+    law: &Quadratic<f64>,
+) -> (Vec<DualSVec64<N>>, Quadratic<DualSVec64<N>>) {
+    let seed = |v: f64, i: usize| {
+        DualSVec64::<N>::new(v, Derivative::derivative_generic(Const::<N>, U1, i))
+    };
+    let mut b: Vec<DualSVec64<N>> = boundary.iter().map(|&v| DualSVec64::from(v)).collect();
+    for (e, &i) in free.iter().enumerate() {
+        b[i] = seed(boundary[i], e);
+    }
+    let nf = free.len();
+    let q = Quadratic {
+        c0: seed(law.c0, nf),
+        c1: seed(law.c1, nf + 1),
+        c2: seed(law.c2, nf + 2),
+    };
+    (b, q)
 }

@@ -8,7 +8,7 @@ use super::model::SlewProblem;
 use crate::boundary::{close_rotation, end_factors, start_factors, BoundaryCondition, EndFactors};
 use crate::curve_tangent::{Scratch, Tangent, TorqueTangent};
 use crate::{AttitudeError, Quat, QuatBezier};
-use flatness_core::problem::SlackJacobian;
+use flatness_core::problem::{effective_duals, SlackJacobian};
 use flatness_core::{CoreError, Quadratic};
 use nalgebra::{Const, U1};
 use num_dual::{Derivative, DualSVec64};
@@ -23,10 +23,6 @@ pub struct SlewTangent<const N: usize> {
     n_free: usize,
     scratch: Scratch,
     g: Vec<f64>,
-}
-
-fn seed<const N: usize>(v: f64, i: usize) -> DualSVec64<N> {
-    DualSVec64::<N>::new(v, Derivative::derivative_generic(Const::<N>, U1, i))
 }
 
 impl SlewProblem {
@@ -65,17 +61,7 @@ impl SlewProblem {
             }
             // (wider ends than the dispatch covers: the whole matching in N components)
             None => {
-                let mut b: Vec<DualSVec64<N>> =
-                    boundary.iter().map(|&v| DualSVec64::from(v)).collect();
-                for (e, &i) in free.iter().enumerate() {
-                    b[i] = seed(boundary[i], e);
-                }
-                let nf = free.len();
-                let qd = Quadratic {
-                    c0: seed(q.c0, nf),
-                    c1: seed(q.c1, nf + 1),
-                    c2: seed(q.c2, nf + 2),
-                };
+                let (b, qd) = effective_duals::<N>(boundary, free, q);
                 self.curve(&b, &qd)
             }
         }

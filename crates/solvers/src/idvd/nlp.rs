@@ -6,7 +6,7 @@ use super::layout::Layout;
 use super::Objective;
 use crate::collocation::legendre_gauss;
 use crate::{Gradient, Jacobian, LagrangianHessian, Nlp, NlpDims, Screening, SolverError};
-use flatness_core::problem::{FlatProblem, SlackJacobian};
+use flatness_core::problem::{effective_duals, FlatProblem, SlackJacobian};
 use flatness_core::{CoreError, Quadratic, Scalar, SpeedLaw};
 use nalgebra::{Const, DMatrix, U1};
 use num_dual::{Derivative, Dual2SVec64, DualSVec64};
@@ -68,26 +68,6 @@ fn eps<const N: usize>(d: &DualSVec64<N>) -> [f64; N] {
     std::array::from_fn(|k| e[k])
 }
 
-/// The boundary block and speed law with duals over the effective variables.
-#[allow(clippy::type_complexity)]
-fn seeded<const N: usize>(
-    boundary: &[f64],
-    free: &[usize],
-    law: &Quadratic<f64>,
-) -> (Vec<DualSVec64<N>>, Quadratic<DualSVec64<N>>) {
-    let mut b: Vec<DualSVec64<N>> = boundary.iter().map(|&v| DualSVec64::from(v)).collect();
-    for (e, &i) in free.iter().enumerate() {
-        b[i] = seed(boundary[i], e);
-    }
-    let nf = free.len();
-    let q = Quadratic {
-        c0: seed(law.c0, nf),
-        c1: seed(law.c1, nf + 1),
-        c2: seed(law.c2, nf + 2),
-    };
-    (b, q)
-}
-
 impl<M: FlatProblem> Derivatives for Duals<'_, M> {
     type Model = M;
     type Tangent<const N: usize> = (
@@ -104,7 +84,7 @@ impl<M: FlatProblem> Derivatives for Duals<'_, M> {
         free: &[usize],
         law: &Quadratic<f64>,
     ) -> Result<Self::Tangent<N>, CoreError> {
-        let (b, q) = seeded::<N>(boundary, free, law);
+        let (b, q) = effective_duals::<N>(boundary, free, law);
         let c = self.0.curves(&b, &q)?;
         Ok((c, q, vec![DualSVec64::from(0.0); self.0.n_series()]))
     }
@@ -588,7 +568,7 @@ impl<'a, D: Derivatives> IdvdNlp<'a, D> {
         let full = self.layout.full(x);
         let nb = self.layout.boundary_len();
         let n_free = self.free_boundary.len();
-        let (b, qd) = seeded::<N>(
+        let (b, qd) = effective_duals::<N>(
             self.layout.boundary(&full),
             &self.free_boundary_index,
             &self.layout.law().quadratic(&full[nb..]),

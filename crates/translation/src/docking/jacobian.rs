@@ -29,7 +29,7 @@ use super::model::DockingProblem;
 use crate::PolynomialCurve;
 use attitude::curve_tangent::{Jet2, Scratch, Tangent, TorqueTangent};
 use attitude::Quat;
-use flatness_core::problem::{FlatProblem, SlackJacobian};
+use flatness_core::problem::{effective_duals, FlatProblem, SlackJacobian};
 use flatness_core::{CoreError, Quadratic};
 use nalgebra::{Const, Vector3, U1};
 use num_dual::{Derivative, DualSVec64};
@@ -94,16 +94,8 @@ impl SlackJacobian for DockingProblem {
         free: &[usize],
         law: &Quadratic<f64>,
     ) -> Result<DockingTangent<N>, CoreError> {
-        let mut b: Vec<DualSVec64<N>> = boundary.iter().map(|&v| DualSVec64::from(v)).collect();
-        for (e, &i) in free.iter().enumerate() {
-            b[i] = seed(boundary[i], e);
-        }
+        let (b, q) = effective_duals::<N>(boundary, free, law);
         let nf = free.len();
-        let q = Quadratic {
-            c0: seed(law.c0, nf),
-            c1: seed(law.c1, nf + 1),
-            c2: seed(law.c2, nf + 2),
-        };
         let curves = self.curves_of(&b, &q)?;
         let omega: Vec<[f64; 3]> = curves
             .attitude
