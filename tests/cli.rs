@@ -721,3 +721,34 @@ fn the_docking_example_spec_is_the_literature_case() {
     });
     assert_eq!(spec.docking, case);
 }
+
+/// A reader that closes the pipe early (`idvd reproduce --quick | head -1`) ends the command
+/// quietly: by the broken pipe's signal or a normal exit, never a panic.
+#[cfg(unix)]
+#[test]
+fn a_closed_stdout_ends_the_command_without_a_panic() {
+    use std::io::Read;
+    use std::os::unix::process::ExitStatusExt;
+    use std::process::Stdio;
+    let mut child = idvd()
+        .args(["solve", "examples/table2_case1_180.toml", "--repeat", "3"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // the reader goes away before the command prints
+    drop(child.stdout.take());
+    let mut err = String::new();
+    child
+        .stderr
+        .take()
+        .unwrap()
+        .read_to_string(&mut err)
+        .unwrap();
+    let status = child.wait().unwrap();
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(
+        status.success() || status.signal() == Some(libc::SIGPIPE),
+        "{status:?}: {err}"
+    );
+}
