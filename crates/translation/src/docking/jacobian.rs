@@ -31,7 +31,7 @@ use attitude::curve_tangent::{Jet2, Scratch, Tangent, TorqueTangent};
 use attitude::Quat;
 use flatness_core::problem::{effective_duals, FlatProblem, SlackJacobian};
 use flatness_core::{CoreError, Quadratic};
-use nalgebra::{Const, Vector3, U1};
+use nalgebra::{Const, Matrix3, Vector3, U1};
 use num_dual::{Derivative, DualSVec64};
 
 /// One decision vector's derivatives: the attitude factors in `f64` with
@@ -47,6 +47,8 @@ pub struct DockingTangent<const N: usize> {
     law: Quadratic<f64>,
     /// Free boundary entries: the law's coefficients follow them.
     n_free: usize,
+    /// The drift's matrices `(K_r, K_v)`.
+    drift: (Matrix3<f64>, Matrix3<f64>),
     scratch: Scratch,
     pulled: Vec<f64>,
     /// The slacks with duals over `(r, F_b, T)`.
@@ -69,10 +71,6 @@ fn axpy<const N: usize>(acc: &mut [f64; N], a: f64, b: &[f64; N]) {
             *o += a * v;
         }
     }
-}
-
-fn dot(a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
-    a.dot(b)
 }
 
 /// The body force's linearisation at one point (see the module docs).
@@ -122,6 +120,7 @@ impl SlackJacobian for DockingProblem {
             dcoeffs,
             law: *law,
             n_free: nf,
+            drift: drift_matrices(self),
             scratch: Scratch::default(),
             pulled: Vec::new(),
             slacks: vec![DualSVec64::from(0.0); self.n_series()],
@@ -167,7 +166,7 @@ impl SlackJacobian for DockingProblem {
         let force = force_tangent(self, q, [r, r1, r2], [l, l1], time);
         let tt = TorqueTangent::new(&d.chaser_body, jet, [l, l1]);
         let dt_law = [tt.along_law([1.0, 0.0]), tt.along_law([0.0, 1.0])];
-        let k = drift_matrices(self);
+        let k = t.drift;
         let nf = t.n_free;
         let zero = Quat::new(0.0, 0.0, 0.0, 0.0);
         for (s, o) in out.iter_mut().enumerate() {
@@ -213,8 +212,8 @@ impl SlackJacobian for DockingProblem {
                 dr[0] -= k.0.transpose() * w;
                 dr[1] += w * (l * l1) - k.1.transpose() * w * l;
                 dr[2] += w * (l * l);
-                dl += dot(&w, &(r2 * (2.0 * l) + r1 * l1 - k.1 * r1));
-                dl1 += dot(&w, &(r1 * l));
+                dl += w.dot(&(r2 * (2.0 * l) + r1 * l1 - k.1 * r1));
+                dl1 += w.dot(&(r1 * l));
                 dtf += force.dt[i] * cf[i];
             }
             if dr.iter().any(|v| v.norm_squared() != 0.0) {
@@ -245,16 +244,18 @@ impl SlackJacobian for DockingProblem {
 }
 
 /// The drift's matrices `(K_r, K_v)`: the drift is linear in `(r, v)`.
-fn drift_matrices(p: &DockingProblem) -> (nalgebra::Matrix3<f64>, nalgebra::Matrix3<f64>) {
+fn drift_matrices(p: &DockingProblem) -> (Matrix3<f64>, Matrix3<f64>) {
     let dynamics = p.docking().dynamics();
     let z = Vector3::zeros();
-    let kr = nalgebra::Matrix3::from_fn(|i, j| dynamics.drift(&Vector3::ith(j, 1.0), &z)[i]);
-    let kv = nalgebra::Matrix3::from_fn(|i, j| dynamics.drift(&z, &Vector3::ith(j, 1.0))[i]);
+    let kr = Matrix3::from_fn(|i, j| dynamics.drift(&Vector3::ith(j, 1.0), &z)[i]);
+    let kv = Matrix3::from_fn(|i, j| dynamics.drift(&z, &Vector3::ith(j, 1.0))[i]);
     (kr, kv)
 }
 
 /// The body force's linearisation at the attitude `q`, the position jet, the law
-/// `[lambda, lambda']` and the time.
+/// `[lambda, lambda']` and the time. (`F` is formed again from the jets, as in
+/// [`DockingProblem::state`], rather than turned back from `F_b`: the two differ by
+/// round-off, which the multi-start plans are sensitive to.)
 fn force_tangent(
     p: &DockingProblem,
     q: Quat<f64>,
@@ -267,9 +268,8 @@ fn force_tangent(
     let v = rj[1] * l;
     let a = rj[2] * (l * l) + rj[1] * (l * l1);
     let f_cw = (a - d.dynamics().drift(&rj[0], &v)) * d.mass;
-    let f_cw = [f_cw[0], f_cw[1], f_cw[2]];
     let frame = p.frame_at(time);
-    let f = frame.rotate(f_cw);
+    let f = frame.rotate([f_cw[0], f_cw[1], f_cw[2]]);
     let fq = Quat::pure(f) * q;
     let axis = |i: usize| {
         let mut e = [0.0; 3];
