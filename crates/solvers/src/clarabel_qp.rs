@@ -65,6 +65,7 @@ pub fn solve_csc(
     b: &[f64],
     m_eq: usize,
     max_iter: Option<u32>,
+    tol: Option<f64>,
 ) -> Result<CscSolution, SolverError> {
     let m_in = a.m - m_eq;
     let mut cones = Vec::new();
@@ -78,6 +79,9 @@ pub fn solve_csc(
     sb.verbose(false);
     if let Some(it) = max_iter {
         sb.max_iter(it);
+    }
+    if let Some(t) = tol {
+        sb.tol_feas(t).tol_gap_abs(t).tol_gap_rel(t);
     }
     // faer's supernodal LDL for the large transcription QPs (their dense collocation
     // blocks fill in, where a supernodal factorisation wins), QDLDL for small dense ones
@@ -218,7 +222,7 @@ fn equality_qp(
     let sub = CscMatrix::new(rows, a.n, colptr, rowval, nzval);
     let mut bs: Vec<f64> = b[..m_eq].to_vec();
     bs.extend(active.iter().map(|&r| b[m_eq + r]));
-    let sol = solve_csc(p, q, &sub, &bs, rows, None).ok()?;
+    let sol = solve_csc(p, q, &sub, &bs, rows, None, None).ok()?;
     Some((sol, map))
 }
 
@@ -250,6 +254,7 @@ impl QpSolver for ClarabelQp {
             &b,
             me,
             self.max_iter,
+            None,
         )?;
         let x = DVector::from_vec(x);
         let objective = 0.5 * x.dot(&(&qp.g * &x)) + qp.c.dot(&x);
@@ -284,7 +289,7 @@ mod tests {
         let c = [0.0, 2.0, -1.0, 3.0];
         let l = [1.0, 0.0, 0.5, 0.0];
         let (p, q, a, b) = boxed(&c, &l);
-        let full = solve_csc(&p, &q, &a, &b, 0, None).unwrap();
+        let full = solve_csc(&p, &q, &a, &b, 0, None, None).unwrap();
         for guess in [vec![0, 2], vec![0, 1, 2], vec![0]] {
             let sol = solve_csc_active(&p, &q, &a, &b, 0, &guess, 1e-8)
                 .unwrap_or_else(|| panic!("guess {guess:?} not corrected"));

@@ -17,6 +17,7 @@
 //! variables, and the dense LU of `C` is computed once per QP, not once per interior-point
 //! iteration.
 use crate::clarabel_qp::{solve_csc, CscSolution};
+use crate::nlp::LowRankHessian;
 use crate::SolverError;
 use clarabel::algebra::CscMatrix;
 use faer::linalg::solvers::{PartialPivLu, Solve};
@@ -104,6 +105,9 @@ pub struct CondensedQp {
     /// The rows of the condensed QP that [`CondensedQp::convexified`] augmented: (row,
     /// `gamma`, the row `a`); their multipliers are corrected by `gamma (a'z - b)`.
     augmented: Vec<(usize, f64, Vec<f64>)>,
+    /// A term `G' W G` of `P` ([`CondensedQp::with_low_rank`]): `G` with its columns in
+    /// the order `[dependent..., free...]`, and `W`.
+    low_rank: Option<(Mat<f64>, Mat<f64>)>,
 }
 
 impl CondensedQp {
@@ -248,7 +252,67 @@ impl CondensedQp {
             reduced_a,
             shift: None,
             augmented: Vec::new(),
+            low_rank: None,
         })
+    }
+
+    /// The same QP with `G' W G` added to its Hessian `P`: the condensed Hessian gains
+    /// `(G [M; I])' W (G [M; I])`, and the multipliers and [`CondensedQp::curvature`] see
+    /// it as part of `P`. Call it before [`CondensedQp::convexified`], which makes the sum
+    /// positive definite.
+    pub fn with_low_rank(mut self, term: &LowRankHessian) -> Result<Self, SolverError> {
+        let (n, nd) = (self.n, self.dep_rows.len());
+        let nf = n - nd;
+        let k = term.w.nrows();
+        if term.w.ncols() != k || term.g.iter().any(|&(r, c, _)| r >= k || c >= n) {
+            return Err(SolverError::Dimension(format!(
+                "low-rank Hessian: W is {}x{}, G needs {k} rows and at most {n} columns",
+                term.w.nrows(),
+                term.w.ncols()
+            )));
+        }
+        let mut g = Mat::<f64>::zeros(k, n);
+        for &(r, c, v) in &term.g {
+            g[(r, position(self.slots[c], nd))] += v;
+        }
+        let w = Mat::<f64>::from_fn(k, k, |i, j| 0.5 * (term.w[(i, j)] + term.w[(j, i)]));
+        // G [M; I] = G_D M + G_F, with M = mt'
+        let mut gz = g.as_ref().subcols(nd, nf).to_owned();
+        faer::linalg::matmul::matmul(
+            gz.as_mut(),
+            Accum::Add,
+            g.as_ref().subcols(0, nd),
+            self.mt.as_ref().transpose(),
+            1.0,
+            Par::Seq,
+        );
+        let mut wgz = Mat::<f64>::zeros(k, nf);
+        faer::linalg::matmul::matmul(
+            wgz.as_mut(),
+            Accum::Replace,
+            w.as_ref(),
+            gz.as_ref(),
+            1.0,
+            Par::Seq,
+        );
+        let mut add = Mat::<f64>::zeros(nf, nf);
+        faer::linalg::matmul::matmul(
+            add.as_mut(),
+            Accum::Replace,
+            gz.as_ref().transpose(),
+            wgz.as_ref(),
+            1.0,
+            Par::Seq,
+        );
+        let rp = &mut self.reduced_p;
+        for j in 0..nf {
+            for idx in rp.colptr[j]..rp.colptr[j + 1] {
+                let i = rp.rowval[idx];
+                rp.nzval[idx] += 0.5 * (add[(i, j)] + add[(j, i)]);
+            }
+        }
+        self.low_rank = Some((g, w));
+        Ok(self)
     }
 
     /// The QP with its condensed Hessian `H` made positive definite where it matters least
@@ -427,6 +491,7 @@ impl CondensedQp {
         q: &[f64],
         b: &[f64],
         max_iter: Option<u32>,
+        tol: Option<f64>,
     ) -> Result<CscSolution, SolverError> {
         let (n, nd) = (self.n, self.dep_rows.len());
         let nf = n - nd;
@@ -462,7 +527,15 @@ impl CondensedQp {
                 *qf -= gamma * br[*o] * af;
             }
         }
-        let sol = solve_csc(&self.reduced_p, &qr, &self.reduced_a, &br, m_eq_r, max_iter)?;
+        let sol = solve_csc(
+            &self.reduced_p,
+            &qr,
+            &self.reduced_a,
+            &br,
+            m_eq_r,
+            max_iter,
+            tol,
+        )?;
         // expand x
         let mut x = vec![0.0; n];
         for (i, slot) in self.slots.iter().enumerate() {
@@ -518,9 +591,28 @@ impl CondensedQp {
         })
     }
 
-    /// `out[position(slot(i))] += sum_j P_sym[i][j] x(j)` over the stored upper triangle.
+    /// `out[position(slot(i))] += sum_j P_sym[i][j] x(j)` over the stored upper triangle,
+    /// and the low-rank term's `G' W G x`.
     fn sym_times(&self, x: impl Fn(usize) -> f64, out: &mut [f64]) {
         let nd = self.dep_rows.len();
+        if let Some((g, w)) = &self.low_rank {
+            let xp = {
+                let mut v = vec![0.0; self.n];
+                for (i, &s) in self.slots.iter().enumerate() {
+                    v[position(s, nd)] = x(i);
+                }
+                v
+            };
+            let gx: Vec<f64> = (0..g.nrows())
+                .map(|r| (0..self.n).map(|c| g[(r, c)] * xp[c]).sum())
+                .collect();
+            let wgx: Vec<f64> = (0..w.nrows())
+                .map(|r| (0..w.ncols()).map(|c| w[(r, c)] * gx[c]).sum())
+                .collect();
+            for (c, o) in out.iter_mut().enumerate() {
+                *o += (0..g.nrows()).map(|r| g[(r, c)] * wgx[r]).sum::<f64>();
+            }
+        }
         let p = &self.p;
         for j in 0..p.n {
             let xj = x(j);
@@ -650,7 +742,7 @@ mod tests {
                 b.push(ub);
             }
             let ac = dense_to_csc(&a, false);
-            let full = solve_csc(&p, &q, &ac, &b, 5, None).expect("full QP");
+            let full = solve_csc(&p, &q, &ac, &b, 5, None, None).expect("full QP");
             let cond = Condensing {
                 variables: vec![0, 1, 2, 3],
                 rows: vec![0, 1, 2, 3],
@@ -662,7 +754,7 @@ mod tests {
                 .unwrap()
                 .convexified(1e-12, &[], &[])
                 .unwrap();
-            let cv = cx.solve(&q, &b, None).unwrap();
+            let cv = cx.solve(&q, &b, None, None).unwrap();
             for (u, v) in full.x.iter().zip(&cv.x) {
                 assert!(
                     (u - v).abs() < 1e-6,
@@ -679,7 +771,7 @@ mod tests {
                     cv.y_eq
                 );
             }
-            let c = cq.solve(&q, &b, None).unwrap();
+            let c = cq.solve(&q, &b, None, None).unwrap();
             // some bound must be active for the test to mean something
             assert!(full.y_in.iter().any(|&z| z > 1e-3), "{:?}", full.y_in);
             if round == 1 {
@@ -696,6 +788,99 @@ mod tests {
             }
             state_bound = Some(-(full.x[3] + 0.01));
         }
+    }
+
+    /// A low-rank term `G' W G` (two rows over states and controls, `W` indefinite) given to
+    /// the condensed QP gives the solution and multipliers of the full QP whose Hessian
+    /// holds it; left out, the condensed QP's solution differs.
+    #[test]
+    fn a_low_rank_term_condenses_like_the_full_qp_that_holds_it() {
+        let n = 7;
+        let h = DMatrix::from_fn(n, n, |i, j| if i == j { 3.0 + i as f64 } else { 0.2 });
+        let g_rows = [
+            [0.5, -0.3, 0.8, 0.4, -0.6, 0.2, 0.9],
+            [0.1, 0.9, -0.2, 0.7, 0.3, -0.5, -0.4],
+        ];
+        let w = DMatrix::from_row_slice(2, 2, &[1.5, -0.7, -0.7, -0.4]);
+        let gm = DMatrix::from_fn(2, n, |r, c| g_rows[r][c]);
+        let with = &h + gm.transpose() * &w * &gm;
+        let q: Vec<f64> = (0..n).map(|i| (i as f64 * 0.9).cos()).collect();
+        // 3 state rows fixing x0..x2 from the controls x3..x6, a final equality row, and
+        // bounds x3 <= -0.2, x4 >= 0.2
+        let mut a = DMatrix::<f64>::zeros(6, n);
+        for i in 0..3 {
+            a[(i, i)] = 1.0;
+            if i > 0 {
+                a[(i, i - 1)] = -0.8;
+            }
+            a[(i, 3 + i)] = -0.5;
+        }
+        for j in 0..n {
+            a[(3, j)] = 0.2 + 0.1 * j as f64;
+        }
+        a[(4, 3)] = 1.0;
+        a[(5, 4)] = -1.0;
+        let b = vec![0.3, -0.1, 0.2, 0.25, -0.2, -0.2];
+        let ac = dense_to_csc(&a, false);
+        let full = solve_csc(
+            &dense_to_csc(&with, true),
+            &q,
+            &ac,
+            &b,
+            4,
+            None,
+            Some(1e-11),
+        )
+        .expect("full QP");
+        assert!(
+            full.y_in.iter().any(|&z| z > 1e-3),
+            "no bound active: {:?}",
+            full.y_in
+        );
+        let cond = Condensing {
+            variables: vec![0, 1, 2],
+            rows: vec![0, 1, 2],
+        };
+        let term = LowRankHessian {
+            g: (0..2)
+                .flat_map(|r| (0..n).map(move |c| (r, c, g_rows[r][c])))
+                .collect(),
+            w,
+        };
+        let p = dense_to_csc(&h, true);
+        let c = CondensedQp::new(&p, &ac, 4, &cond)
+            .and_then(|cq| cq.with_low_rank(&term))
+            .and_then(|cq| cq.convexified(1e-12, &[], &[]))
+            .unwrap()
+            .solve(&q, &b, None, Some(1e-11))
+            .unwrap();
+        let close = |u: &[f64], v: &[f64]| u.iter().zip(v).all(|(a, b)| (a - b).abs() < 1e-7);
+        assert!(close(&full.x, &c.x), "x {:?} vs {:?}", full.x, c.x);
+        assert!(
+            close(&full.y_eq, &c.y_eq),
+            "y_eq {:?} vs {:?}",
+            full.y_eq,
+            c.y_eq
+        );
+        assert!(
+            close(&full.y_in, &c.y_in),
+            "y_in {:?} vs {:?}",
+            full.y_in,
+            c.y_in
+        );
+        // x' (P + G'WG) x, the curvature the SQP's merit function takes
+        let cq = CondensedQp::new(&p, &ac, 4, &cond)
+            .and_then(|cq| cq.with_low_rank(&term))
+            .unwrap();
+        let xv = nalgebra::DVector::from_vec(full.x.clone());
+        let exact = xv.dot(&(&with * &xv));
+        assert!((cq.curvature(&full.x) - exact).abs() < 1e-12, "{exact}");
+        let without = CondensedQp::new(&p, &ac, 4, &cond)
+            .and_then(|cq| cq.convexified(1e-12, &[], &[]))
+            .unwrap()
+            .solve(&q, &b, None, Some(1e-11))
+            .unwrap();
+        assert!(!close(&full.x, &without.x), "the term changes nothing");
     }
 
     /// Three variables, `x0` dependent through row 0 (`x0 - z1 = 0`) and `z1, z2` free:
@@ -745,7 +930,7 @@ mod tests {
                 .unwrap()
                 .convexified(1e-8, &[], active)
                 .unwrap()
-                .solve(&q, &b, None)
+                .solve(&q, &b, None, None)
                 .unwrap()
         };
         let sol = convexified(&[1]);
@@ -773,7 +958,7 @@ mod tests {
             .unwrap()
             .convexified(1e-8, &[2], &[])
             .unwrap();
-        let sol = cq.solve(&q, &b, None).unwrap();
+        let sol = cq.solve(&q, &b, None, None).unwrap();
         // on the active set z2 = 1 the exact step is 2 z1 + 1 + 0.4 = 0
         assert!((sol.x[2] - 1.0).abs() < 1e-7, "{:?}", sol.x);
         assert!((sol.x[1] + 0.7).abs() < 1e-7, "{:?}", sol.x);

@@ -83,7 +83,8 @@ pub use condensed::{CondensedQp, Condensing};
 pub use error::SolverError;
 pub use goldfarb_idnani::GoldfarbIdnani;
 pub use nlp::{
-    BlockHessian, Gradient, Jacobian, LagrangianHessian, Nlp, NlpDims, Screening, SparseJacobian,
+    BlockHessian, Gradient, Jacobian, LagrangianHessian, LowRankHessian, Nlp, NlpDims, Screening,
+    SparseJacobian,
 };
 pub use ocp::OptimalControlProblem;
 pub use penalty::PenaltyRule;

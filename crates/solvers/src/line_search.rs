@@ -1,7 +1,10 @@
 //! The step acceptance both SQPs share: backtracking on the l1 merit function
-//! `phi = f + mu (sum |c_eq| + sum max(0, -c_in))` with an Armijo test, and one
-//! second-order correction after a rejected full step (against the Maratos effect;
-//! Nocedal & Wright, Numerical Optimization, 2nd ed., Sec. 15.4 and 18.3).
+//! `phi = f + mu (sum |c_eq| + sum max(0, -c_in))` with an Armijo test, and second-order
+//! corrections after a rejected full step (against the Maratos effect; Nocedal & Wright,
+//! Numerical Optimization, 2nd ed., Sec. 15.4 and 18.3). Each correction starts from the
+//! last corrected point, as IPOPT's do (Waechter & Biegler 2006, Sec. 2.4), while the merit
+//! keeps falling: near a flat direction of the reduced Hessian the objective's decrease is
+//! of the order of the constraints' curvature, and one correction may leave too much.
 //!
 //! The penalty `mu` follows one of the rules of [`crate::penalty`] (the dense SQP's by its
 //! settings, the sparse SQP's the descent bound); the second-order step itself is each
@@ -28,6 +31,8 @@ pub(crate) struct Backtracking {
     pub shrink: Shrink,
     /// The factor on `alpha` after a trial point that could not be evaluated.
     pub on_failure: f64,
+    /// Largest number of second-order corrections after a rejected full step.
+    pub corrections: usize,
 }
 
 /// The merit function along the step: its value at the iterate, the reference value the
@@ -44,7 +49,8 @@ pub(crate) struct MeritSlope {
 pub(crate) enum Ask<'a, P> {
     /// The point at step `alpha` (`None` where the problem cannot be evaluated there).
     Step(f64),
-    /// The second-order corrected point after the rejected full step (evaluated), if any.
+    /// The second-order correction from a rejected point (the full step, then the last
+    /// correction), evaluated, if any.
     Correction(&'a P),
 }
 
@@ -63,9 +69,10 @@ impl Backtracking {
     }
 
     /// Backtrack from `alpha = 1`, asking `points` for the trial point at each step; after
-    /// a rejected full step that could be evaluated, for the second-order corrected point,
-    /// accepted by the full step's sufficient-decrease test. Returns the accepted point and
-    /// the step length of the last trial.
+    /// a rejected full step that could be evaluated, for up to `corrections` second-order
+    /// corrected points, each from the one before while the merit falls, accepted by the
+    /// full step's sufficient-decrease test. Returns the accepted point and the step length
+    /// of the last trial.
     pub fn search<P>(
         &self,
         m: &MeritSlope,
@@ -80,17 +87,26 @@ impl Backtracking {
             if self.accepts(m, alpha, t.phi) {
                 return (Some(t.point), alpha);
             }
+            let phi = t.phi;
             if k == 0 {
-                if let Some(c) = points(Ask::Correction(&t.point)) {
+                let (mut from, mut last) = (t.point, phi);
+                for _ in 0..self.corrections {
+                    let Some(c) = points(Ask::Correction(&from)) else {
+                        break;
+                    };
                     if c.phi <= m.phi_ref + self.armijo * m.dd.min(0.0) {
                         return (Some(c.point), alpha);
                     }
+                    if c.phi.is_nan() || c.phi >= last {
+                        break;
+                    }
+                    (from, last) = (c.point, c.phi);
                 }
             }
             alpha = match self.shrink {
                 Shrink::Halve => 0.5 * alpha,
                 Shrink::Interpolate => {
-                    let denom = t.phi - m.phi0 - alpha * m.dd;
+                    let denom = phi - m.phi0 - alpha * m.dd;
                     let anew = if denom > 0.0 {
                         -0.5 * alpha * alpha * m.dd / denom
                     } else {
@@ -142,6 +158,7 @@ mod tests {
             max_trials: 10,
             shrink: Shrink::Interpolate,
             on_failure: 0.1,
+            corrections: 1,
         };
         let (p, alpha) = bt.search(&slope(), ask(parabola, |_| None));
         assert!((alpha - 0.3).abs() < 1e-12, "{alpha}");
@@ -155,6 +172,7 @@ mod tests {
             max_trials: 10,
             shrink: Shrink::Halve,
             on_failure: 0.1,
+            corrections: 1,
         };
         // 1 rejected, 0.5 accepted
         assert_eq!(bt.search(&slope(), ask(parabola, |_| None)).1, 0.5);
@@ -183,5 +201,52 @@ mod tests {
             })
         };
         assert_eq!(bt.search(&slope(), ask(rising, |_| None)).0, None);
+    }
+
+    /// A correction that lowers the merit without enough decrease is corrected again (up to
+    /// `corrections` times); one that raises it ends the corrections.
+    #[test]
+    fn corrections_iterate_while_the_merit_falls() {
+        let bt = |corrections| Backtracking {
+            armijo: 1e-4,
+            max_trials: 10,
+            shrink: Shrink::Halve,
+            on_failure: 0.1,
+            corrections,
+        };
+        // the full step's merit 0.49; each correction of a point p moves it to p - 10 with
+        // merit 0.4, then 0.2, then 0.0 (only the last one enough)
+        let merit = |p: f64| match p {
+            p if p == 1.0 => 0.49,
+            p if p == -9.0 => 0.4,
+            p if p == -19.0 => 0.2,
+            _ => 0.0,
+        };
+        let corrected = |p: &f64| {
+            Some(Trial {
+                point: p - 10.0,
+                phi: merit(p - 10.0),
+            })
+        };
+        assert_eq!(
+            bt(3).search(&slope(), ask(parabola, corrected)),
+            (Some(-29.0), 1.0)
+        );
+        // with fewer corrections the search backtracks (0.5 is accepted)
+        assert_eq!(
+            bt(2).search(&slope(), ask(parabola, corrected)),
+            (Some(0.5), 0.5)
+        );
+        // a correction that raises the merit is not corrected again
+        let rising = |p: &f64| {
+            Some(Trial {
+                point: p - 10.0,
+                phi: if *p == 1.0 { 0.6 } else { 0.0 },
+            })
+        };
+        assert_eq!(
+            bt(3).search(&slope(), ask(parabola, rising)),
+            (Some(0.5), 0.5)
+        );
     }
 }

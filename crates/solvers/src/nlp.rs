@@ -12,7 +12,7 @@
 //! | [`Screening`] | the inequality rows worth linearising at a point | [`crate::Sqp`], declared with [`crate::SqpProblem::screened`] |
 //! | [`LagrangianHessian`] | the dense Lagrangian Hessian | [`crate::Sqp`], declared with [`crate::SqpProblem::exact_hessian`] |
 //! | [`SparseJacobian`] | the Jacobian's structural nonzeros and their values | [`crate::SparseSqp`] |
-//! | [`BlockHessian`] | the Lagrangian Hessian as dense element blocks | [`crate::SparseSqp`] |
+//! | [`BlockHessian`] | the Lagrangian Hessian as dense element blocks (and a low-rank coupling) | [`crate::SparseSqp`] |
 //!
 //! Derivatives are the implementation's business (the IDVD and pseudospectral problems use
 //! num-dual).
@@ -95,8 +95,21 @@ pub trait SparseJacobian: Nlp {
     fn jacobian_values(&mut self, x: &[f64], values: &mut [f64]) -> Result<(), SolverError>;
 }
 
+/// A term `G' W G` of a Lagrangian Hessian that couples many variables through a few
+/// directions: the rows of `G` (`k x n`, sparse) and the symmetric `W` (`k x k`). The
+/// curvature of final conditions imposed on a quadrature of every node has this form
+/// (`G` the quadrature's Jacobian, `W` the conditions' own weighted Hessian).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LowRankHessian {
+    /// The entries of `G` as `(row, column, value)`, rows `0..k` (duplicates summed).
+    pub g: Vec<(usize, usize, f64)>,
+    /// `W`, `k x k`, symmetric.
+    pub w: DMatrix<f64>,
+}
+
 /// The Lagrangian Hessian as a sum of small dense element blocks (one per collocation
-/// node, say), `H = sum_b E_b H_b E_b'`.
+/// node, say), `H = sum_b E_b H_b E_b' + G' W G`, the last term optional
+/// ([`BlockHessian::hessian_low_rank`]).
 pub trait BlockHessian: Nlp {
     /// Variable indices of each element block (no index twice in one block).
     fn hessian_blocks(&self) -> Vec<Vec<usize>>;
@@ -111,4 +124,17 @@ pub trait BlockHessian: Nlp {
         y_in: &[f64],
         values: &mut [f64],
     ) -> Result<(), SolverError>;
+    /// The part of the same Lagrangian Hessian that the blocks leave out, as a
+    /// [`LowRankHessian`] (`None`, the default: the blocks are the whole Hessian). The
+    /// condensed QPs of [`crate::SparseSqp`] include it; its whole QPs, which take each
+    /// block projected on the positive semidefinite cone, leave it out.
+    fn hessian_low_rank(
+        &mut self,
+        _x: &[f64],
+        _sigma: f64,
+        _y_eq: &[f64],
+        _y_in: &[f64],
+    ) -> Result<Option<LowRankHessian>, SolverError> {
+        Ok(None)
+    }
 }

@@ -27,14 +27,14 @@ use crate::collocation::{
     barycentric_weights, differentiation_matrix, legendre_gauss, legendre_gauss_radau,
 };
 use crate::condensed::Condensing;
-use crate::nlp::{BlockHessian, Gradient, Nlp, NlpDims, SparseJacobian};
+use crate::nlp::{BlockHessian, Gradient, LowRankHessian, Nlp, NlpDims, SparseJacobian};
 use crate::ocp::OptimalControlProblem;
 use crate::sparse_sqp::{SparseSqp, SparseSqpSettings};
 use crate::sqp::{KktResiduals, SqpStatus};
 use crate::SolverError;
 use argmin::core::observers::ObserverMode;
 use argmin::core::Executor;
-use nalgebra::{Const, U1};
+use nalgebra::{Const, DMatrix, U1};
 use num_dual::{Derivative, Dual2SVec64, DualSVec64};
 use serde::{Deserialize, Serialize};
 
@@ -743,8 +743,8 @@ impl<P: OptimalControlProblem> BlockHessian for PseudospectralNlp<'_, P> {
     ) -> Result<(), SolverError> {
         // L = sigma t_f - y . c: the node terms are (t_f / 2) s_k . f(x_k, u_k) with
         // s_k = y_k (defects) - w_k mu, where for Gauss mu = J_psi' nu carries the final
-        // conditions through the quadrature (the curvature of psi itself is left out:
-        // exact for affine psi such as x - x_f or the attitude's conditions).
+        // conditions through the quadrature (the curvature of psi itself couples every
+        // node: `hessian_low_rank`).
         let (nx, nu) = (self.nx, self.nu);
         let nz = nx + nu;
         let tf = x[self.tf_col()];
@@ -798,6 +798,68 @@ impl<P: OptimalControlProblem> BlockHessian for PseudospectralNlp<'_, P> {
             }
         }
         Ok(())
+    }
+
+    /// Gauss: the curvature of the final conditions through the quadrature,
+    /// `- J_Xf' (sum_r nu_r grad^2 psi_r(X_f)) J_Xf` with
+    /// `J_Xf = d/dz [X_0 + (t_f / 2) sum_k w_k f(x_k, u_k)]` (`nx` rows over every node's
+    /// states and controls and `t_f`): the part of `- nu . psi(X_f(z))` the node blocks
+    /// cannot hold, its weight projected on the null space of `J_psi`. `None` for Radau
+    /// (`X_f` is a variable, its block exact) and where psi is affine (its Hessian is zero,
+    /// as for `x - x_f`).
+    fn hessian_low_rank(
+        &mut self,
+        x: &[f64],
+        _sigma: f64,
+        y_eq: &[f64],
+        _y_in: &[f64],
+    ) -> Result<Option<LowRankHessian>, SolverError> {
+        if self.xf_col.is_some() {
+            return Ok(None);
+        }
+        let (nx, nu) = (self.nx, self.nu);
+        let nz = nx + nu;
+        let base = self.psi_row();
+        let xf = self.final_state_of(x);
+        let h = self.final_hessian(&xf, &y_eq[base..base + self.nf]);
+        if h.iter().all(|&v| v == 0.0) {
+            return Ok(None);
+        }
+        // only the curvature along the final conditions' null space matters: a term
+        // J_psi' S J_psi adds a constant to every QP whose psi rows hold, and the cross
+        // terms vanish with psi, so P_N W P_N keeps the Newton step near the solution and
+        // leaves out curvature across the conditions, which only the convexification sees
+        let (_, jpsi) = self.final_jacobian(&xf);
+        let svd = DMatrix::from_row_slice(self.nf, nx, &jpsi).svd(false, true);
+        let v_t = svd
+            .v_t
+            .ok_or_else(|| SolverError::Invalid("final conditions: no SVD".into()))?;
+        let smax = svd.singular_values.max();
+        let mut p_n = DMatrix::<f64>::identity(nx, nx);
+        for (r, &sv) in svd.singular_values.iter().enumerate() {
+            if sv > 1e-12 * smax {
+                let v = v_t.row(r).transpose();
+                p_n -= &v * v.transpose();
+            }
+        }
+        let w = &p_n * DMatrix::from_fn(nx, nx, |a, b| -h[a * nx + b]) * &p_n;
+        let tf = x[self.tf_col()];
+        let nd = self.derivs(x);
+        let mut g = Vec::with_capacity(nx * (self.nodes() * nz + 1));
+        for i in 0..nx {
+            let mut ft = 0.0;
+            for (k, dk) in nd.iter().enumerate() {
+                let scale = 0.5 * tf * self.weights[k];
+                if let Some(c) = self.x_col(k) {
+                    g.extend((0..nx).map(|l| (i, c + l, scale * dk.jac[i * nz + l])));
+                }
+                let u = self.u_col[k];
+                g.extend((0..nu).map(|l| (i, u + l, scale * dk.jac[i * nz + nx + l])));
+                ft += self.weights[k] * dk.f[i];
+            }
+            g.push((i, self.tf_col(), 0.5 * ft));
+        }
+        Ok(Some(LowRankHessian { g, w }))
     }
 }
 
@@ -1130,6 +1192,132 @@ pub(crate) mod tests {
         fn final_time_bounds(&self) -> (f64, f64) {
             (0.1, 10.0)
         }
+    }
+
+    /// A double integrator with a spring `x'' = u - 0.3 x^2` whose single final condition
+    /// is curved, `x^2 + x v + v^2 = 1`.
+    struct CurvedEnd;
+    impl OptimalControlProblem for CurvedEnd {
+        fn state_dim(&self) -> usize {
+            2
+        }
+        fn control_dim(&self) -> usize {
+            1
+        }
+        fn dynamics<T: Scalar>(&self, x: &[T], u: &[T], dx: &mut [T]) {
+            dx[0] = x[1];
+            dx[1] = u[0] - x[0] * x[0] * 0.3;
+        }
+        fn control_bounds(&self) -> (Vec<f64>, Vec<f64>) {
+            (vec![-1.0], vec![1.0])
+        }
+        fn initial_state(&self) -> Vec<f64> {
+            vec![0.0, 0.0]
+        }
+        fn final_state(&self) -> Vec<f64> {
+            vec![1.0, 0.0]
+        }
+        fn final_dim(&self) -> usize {
+            1
+        }
+        fn final_residual<T: Scalar>(&self, x: &[T], r: &mut [T]) {
+            r[0] = x[0] * x[0] + x[0] * x[1] + x[1] * x[1] - T::cst(1.0);
+        }
+        fn final_time_bounds(&self) -> (f64, f64) {
+            (0.1, 10.0)
+        }
+    }
+
+    /// Gauss: the element blocks plus the low-rank term are the Lagrangian Hessian (central
+    /// differences of `g - J' y`) on the null space of the final condition's row, the only
+    /// directions its curvature acts on in a QP step; the blocks alone are not.
+    #[test]
+    fn blocks_and_low_rank_term_are_the_hessian_along_the_final_conditions() {
+        let p = CurvedEnd;
+        let mut nlp = PseudospectralNlp::new(&p, Collocation::Gauss, 5).unwrap();
+        let d = nlp.dims();
+        let n = d.n;
+        let x: Vec<f64> = (0..n).map(|i| 0.4 + 0.2 * (1.7 * i as f64).sin()).collect();
+        let y: Vec<f64> = (0..d.m_eq).map(|r| 0.5 + (0.9 * r as f64).cos()).collect();
+        let st = nlp.jacobian_structure();
+        let mut jac = |x: &[f64]| {
+            let mut v = vec![0.0; st.len()];
+            nlp.jacobian_values(x, &mut v).unwrap();
+            let mut j = DMatrix::<f64>::zeros(d.m_eq, n);
+            for (&(r, c), &val) in st.iter().zip(&v) {
+                j[(r, c)] += val;
+            }
+            j
+        };
+        // the objective t_f is linear: grad L = g - J' y differs from -J' y by a constant
+        let yv = nalgebra::DVector::from_vec(y.clone());
+        let h = 1e-5;
+        let mut fd = DMatrix::<f64>::zeros(n, n);
+        for c in 0..n {
+            let (mut xp, mut xm) = (x.clone(), x.clone());
+            xp[c] += h;
+            xm[c] -= h;
+            let col = -(jac(&xp).transpose() * &yv - jac(&xm).transpose() * &yv) / (2.0 * h);
+            fd.set_column(c, &col);
+        }
+        let row = jac(&x).row(nlp.psi_row()).transpose();
+        let mut blocks = DMatrix::<f64>::zeros(n, n);
+        let mut values = vec![0.0; nlp.hessian_blocks().iter().map(|b| b.len().pow(2)).sum()];
+        nlp.hessian_values(&x, 1.0, &y, &[], &mut values).unwrap();
+        let mut off = 0;
+        for b in nlp.hessian_blocks() {
+            for (r, &i) in b.iter().enumerate() {
+                for (c, &j) in b.iter().enumerate() {
+                    blocks[(i, j)] += values[off + r * b.len() + c];
+                }
+            }
+            off += b.len() * b.len();
+        }
+        let term = nlp
+            .hessian_low_rank(&x, 1.0, &y, &[])
+            .unwrap()
+            .expect("curved psi");
+        let mut g = DMatrix::<f64>::zeros(term.w.nrows(), n);
+        for &(r, c, v) in &term.g {
+            g[(r, c)] += v;
+        }
+        let low_rank = g.transpose() * &term.w * &g;
+        // directions along the row's null space
+        let e: Vec<nalgebra::DVector<f64>> = (0..4)
+            .map(|k| {
+                let u = nalgebra::DVector::from_fn(n, |i, _| (0.37 * (i * (k + 2)) as f64).sin());
+                &u - &row * (row.dot(&u) / row.norm_squared())
+            })
+            .collect();
+        let (mut worst, mut without) = (0.0f64, 0.0f64);
+        for a in &e {
+            for b in &e {
+                let reference = a.dot(&(&fd * b));
+                let scale = 1.0 + reference.abs();
+                worst = worst.max((reference - a.dot(&((&blocks + &low_rank) * b))).abs() / scale);
+                without = without.max((reference - a.dot(&(&blocks * b))).abs() / scale);
+            }
+        }
+        assert!(worst < 1e-6, "blocks + low rank off by {worst:e}");
+        assert!(
+            without > 1e-3,
+            "the blocks alone are already exact ({without:e})"
+        );
+        // an affine final condition has no such term; Radau's X_f block holds it
+        let mut affine = PseudospectralNlp::new(&DoubleIntegrator, Collocation::Gauss, 5).unwrap();
+        let ya = vec![1.0; affine.dims().m_eq];
+        let xa = vec![0.5; affine.dims().n];
+        assert!(affine
+            .hessian_low_rank(&xa, 1.0, &ya, &[])
+            .unwrap()
+            .is_none());
+        let mut radau = PseudospectralNlp::new(&p, Collocation::Radau, 5).unwrap();
+        let yr = vec![1.0; radau.dims().m_eq];
+        let xr = vec![0.5; radau.dims().n];
+        assert!(radau
+            .hessian_low_rank(&xr, 1.0, &yr, &[])
+            .unwrap()
+            .is_none());
     }
 
     #[test]

@@ -2,17 +2,19 @@
 //! sparse interior point solving the QP subproblems.
 //!
 //! The problem gives its exact Lagrangian Hessian as a sum of small dense *element* blocks
-//! (one per collocation node, say), `H = sum_b E_b H_b E_b'`, and Clarabel needs a convex
-//! QP. Condensed (below), the exact blocks are assembled and condensed, and the condensed
-//! Hessian is made positive definite off the previous QP's active bounds only
-//! ([`CondensedQp::convexified`]), so a step on the right active set is the exact Newton
-//! step; a whole QP takes each block projected on the positive semidefinite cone
-//! (eigenvalues clamped at zero) before it is scattered, which drops the curvature that
-//! couples the variables of a block (a thrust turned by the attitude, say). A proximal
-//! term `rho I` (adapted from the line search, like a Levenberg-Marquardt parameter) keeps
-//! early steps short where the model is poor and vanishes near the solution. Steps are
-//! accepted by backtracking on the l1 merit function, with one second-order correction
-//! when the full step is rejected (the Maratos effect).
+//! (one per collocation node, say), `H = sum_b E_b H_b E_b'`, plus an optional low-rank
+//! term `G' W G` that couples many blocks ([`crate::LowRankHessian`]), and Clarabel needs a
+//! convex QP. Condensed (below), the exact blocks and the low-rank term are assembled and
+//! condensed, and the condensed Hessian is made positive definite off the previous QP's
+//! active bounds only ([`CondensedQp::convexified`]), so a step on the right active set is
+//! the exact Newton step; a whole QP takes each block projected on the positive
+//! semidefinite cone (eigenvalues clamped at zero) before it is scattered, which drops the
+//! curvature that couples the variables of a block (a thrust turned by the attitude, say),
+//! and leaves the low-rank term out. A proximal term `rho I` (adapted from the line search,
+//! like a Levenberg-Marquardt parameter) keeps early steps short where the model is poor
+//! and vanishes near the solution. Steps are accepted by backtracking on the l1 merit
+//! function, with up to four second-order corrections when the full step is rejected (the
+//! Maratos effect), each from the last corrected point.
 //!
 //! A solve that is given dependent variables ([`SparseSqp::condensing`]: the states of a
 //! transcription, fixed by its collocation rows) gets its QPs condensed onto the other
@@ -28,7 +30,7 @@ use crate::clarabel_qp::{solve_csc, solve_csc_active, CscSolution};
 use crate::condensed::{CondensedQp, Condensing};
 use crate::error::{in_unit_interval, non_negative, positive};
 use crate::line_search::{Ask, Backtracking, MeritSlope, Shrink, Trial};
-use crate::nlp::{BlockHessian, Gradient, NlpDims, SparseJacobian};
+use crate::nlp::{BlockHessian, Gradient, LowRankHessian, NlpDims, SparseJacobian};
 use crate::penalty;
 use crate::sparse::{add_transpose_times, CscPattern};
 use crate::sqp::{Iteration, KktResiduals, SqpResult, SqpStatus};
@@ -41,6 +43,12 @@ use serde::{Deserialize, Serialize};
 const ACTIVE_MULTIPLIER: f64 = 1e-7;
 /// Tolerance of the active-set QP's check against the full QP.
 const ACTIVE_SET_TOL: f64 = 1e-8;
+/// The acceptable stop waits while the stationarity falls below this fraction of its value
+/// at the start of the window.
+const ACCEPTABLE_PROGRESS: f64 = 0.1;
+/// Largest number of second-order corrections after a rejected full step (IPOPT's
+/// `max_soc`).
+const SECOND_ORDER_CORRECTIONS: usize = 4;
 /// Settings of [`SparseSqp`]: a setter per field (builder style, like Clarabel's settings
 /// builder) and [`SparseSqpSettings::validate`], which [`SparseSqp::init`] runs.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -63,6 +71,12 @@ pub struct SparseSqpSettings {
     pub second_order_correction: bool,
     /// Interior-point iteration cap of each QP (Clarabel's default when `None`).
     pub qp_max_iter: Option<u32>,
+    /// Feasibility and duality-gap tolerance of each QP's interior point (Clarabel's
+    /// `tol_feas`, `tol_gap_abs` and `tol_gap_rel`). The SQP's stationarity is measured
+    /// with the QP's multipliers, so it cannot fall much below this; Clarabel's own 1e-8
+    /// would leave it there, at the level of [`SparseSqpSettings::tol`].
+    #[serde(default = "qp_tol_default")]
+    pub qp_tol: f64,
     /// Acceptable stop: iterations over which the objective must not move (0: never).
     pub acceptable_window: usize,
     /// Acceptable stop: largest relative objective change over the window.
@@ -80,6 +94,10 @@ fn condense_default() -> bool {
     true
 }
 
+fn qp_tol_default() -> f64 {
+    1e-10
+}
+
 impl Default for SparseSqpSettings {
     fn default() -> Self {
         Self {
@@ -92,6 +110,7 @@ impl Default for SparseSqpSettings {
             prox_min: 1e-10,
             second_order_correction: true,
             qp_max_iter: None,
+            qp_tol: qp_tol_default(),
             acceptable_window: 5,
             acceptable_change: 1e-8,
             acceptable_tol: 1e-3,
@@ -108,6 +127,7 @@ impl SparseSqpSettings {
         const OWNER: &str = "SparseSqpSettings";
         positive(OWNER, "tol", self.tol)?;
         positive(OWNER, "feas_tol", self.feas_tol)?;
+        positive(OWNER, "qp_tol", self.qp_tol)?;
         positive(OWNER, "prox", self.prox)?;
         positive(OWNER, "prox_min", self.prox_min)?;
         positive(OWNER, "acceptable_tol", self.acceptable_tol)?;
@@ -142,6 +162,8 @@ impl SparseSqpSettings {
         second_order_correction: bool;
         /// Set the interior-point iteration cap of each QP (`None`: Clarabel's default).
         qp_max_iter: Option<u32>;
+        /// Set the interior-point tolerance of each QP.
+        qp_tol: f64;
         /// Set the acceptable stop's window (0: never).
         acceptable_window: usize;
         /// Set the acceptable stop's largest relative objective change.
@@ -486,22 +508,29 @@ impl SparseSqp {
         let derivs = p
             .gradient(&st.pt.x, &mut st.g)
             .and_then(|_| p.jacobian_values(&st.pt.x, &mut st.jv))
-            .and_then(|_| p.hessian_values(&st.pt.x, 1.0, &st.y[..me], &st.y[me..], &mut st.hv));
+            .and_then(|_| p.hessian_values(&st.pt.x, 1.0, &st.y[..me], &st.y[me..], &mut st.hv))
+            .and_then(|_| p.hessian_low_rank(&st.pt.x, 1.0, &st.y[..me], &st.y[me..]));
         st.jacobians += 1;
-        if let Err(e) = derivs {
-            finish!(
+        let low_rank = match derivs {
+            Ok(term) => term,
+            Err(e) => finish!(
                 SqpStatus::EvaluationError(e.to_string()),
                 &st.best,
                 st.best_kkt,
                 &st.y,
                 k
-            );
-        }
+            ),
+        };
+        let low_rank_values = low_rank
+            .iter()
+            .flat_map(|t| t.g.iter().map(|e| e.2).chain(t.w.iter().copied()));
         if st
             .g
             .iter()
             .chain(&st.jv)
             .chain(&st.hv)
+            .copied()
+            .chain(low_rank_values)
             .any(|v| !v.is_finite())
         {
             finish!(
@@ -592,12 +621,13 @@ impl SparseSqp {
                 let qp = Qp::new(
                     &st.structure,
                     &st.hv,
+                    low_rank.as_ref(),
                     st.rho,
                     &amat,
                     &at_bound,
                     &active_rows,
                 );
-                match qp.solve(&st.g, &amat, &rhs(&st.pt, None), me, s.qp_max_iter) {
+                match qp.solve(&st.g, &amat, &rhs(&st.pt, None), me, s) {
                     Ok(v) => break (qp, v),
                     Err(SolverError::QpInfeasible) => {
                         finish!(SqpStatus::Infeasible, &st.best, st.best_kkt, &st.y, k)
@@ -645,14 +675,17 @@ impl SparseSqp {
             && ((st.kkt.stationarity <= s.tol && st.kkt.complementarity <= s.tol)
                 || step <= 1e-13 * (1.0 + xnorm));
         // IPOPT's "acceptable" level: feasible to `acceptable_feas_tol`, nearly
-        // stationary, and the objective no longer moving (degenerate problems, e.g.
-        // singular arcs, converge only linearly); reported as its own status.
-        st.history.push(st.pt.f);
+        // stationary, and neither the objective nor the stationarity moving (degenerate
+        // problems, e.g. singular arcs, converge only linearly); reported as its own
+        // status. A stationarity still falling tenfold over the window is a solve that
+        // converges, whose objective has merely settled first.
+        st.history.push((st.pt.f, st.kkt.stationarity));
         let window = s.acceptable_window;
-        let stagnant = window > 0
-            && st.history.len() > window
-            && (st.history[st.history.len() - 1 - window] - st.pt.f).abs()
-                <= s.acceptable_change * (1.0 + st.pt.f.abs());
+        let stagnant = window > 0 && st.history.len() > window && {
+            let (f_then, stat_then) = st.history[st.history.len() - 1 - window];
+            (f_then - st.pt.f).abs() <= s.acceptable_change * (1.0 + st.pt.f.abs())
+                && st.kkt.stationarity > ACCEPTABLE_PROGRESS * stat_then
+        };
         if !converged
             && stagnant
             && st.kkt.feasibility <= s.acceptable_feas_tol
@@ -684,6 +717,7 @@ impl SparseSqp {
             max_trials: s.max_backtracks,
             shrink: Shrink::Halve,
             on_failure: 0.5,
+            corrections: SECOND_ORDER_CORRECTIONS,
         };
         let slope = MeritSlope {
             phi0,
@@ -692,6 +726,7 @@ impl SparseSqp {
         };
         let merit = |t: Point| {
             let phi = t.f + st.mu * t.viol1();
+
             Trial { point: t, phi }
         };
         let clamped = |step: &[f64]| -> Vec<f64> {
@@ -706,18 +741,20 @@ impl SparseSqp {
                 evaluate(p, clamped(&step), d).ok().map(merit)
             }
             Ask::Correction(_) if !(s.second_order_correction && m > 0) => None,
-            Ask::Correction(full) => {
-                // the same QP, constraints linearised with c(x + d) - J d
+            Ask::Correction(from) => {
+                // the same QP, constraints linearised with c(x + d) - J d, d the step from
+                // x to the rejected point
+                let d_from: Vec<f64> = from.x.iter().zip(&st.pt.x).map(|(a, b)| a - b).collect();
                 let mut jd = vec![0.0; m];
-                crate::sparse::add_times(&jmat, &dvec, &mut jd);
+                crate::sparse::add_times(&jmat, &d_from, &mut jd);
                 let shifted = Point {
                     x: st.pt.x.clone(),
                     f: st.pt.f,
-                    c_eq: full.c_eq.clone(),
-                    c_in: full.c_in.clone(),
+                    c_eq: from.c_eq.clone(),
+                    c_in: from.c_in.clone(),
                 };
                 let b = rhs(&shifted, Some(&jd));
-                let soc = qp.solve(&st.g, &amat, &b, me, s.qp_max_iter).ok()?;
+                let soc = qp.solve(&st.g, &amat, &b, me, s).ok()?;
                 st.evaluations += 1;
                 evaluate(p, clamped(&soc.x), d).ok().map(merit)
             }
@@ -795,8 +832,8 @@ pub struct SparseSqpState {
     active: Option<Vec<usize>>,
     /// consecutive iterations without an acceptable step
     stalled: usize,
-    /// objective of every iterate, for the acceptable test
-    history: Vec<f64>,
+    /// objective and stationarity of every iterate, for the acceptable test
+    history: Vec<(f64, f64)>,
     /// penalty of the l1 merit function
     mu: f64,
     best: Point,
@@ -902,14 +939,16 @@ enum Qp {
 }
 
 impl Qp {
-    /// The QP of Hessian blocks `values` and proximal weight `rho`. Condensed, the exact
-    /// blocks are condensed and the condensed Hessian is made positive definite (its
-    /// eigenvalues at least `rho`): the curvature that couples states and controls (the
-    /// thrust turned by the attitude, say) survives, where clamping each block first
-    /// would drop it. The whole QP takes the blocks clamped one by one.
+    /// The QP of Hessian blocks `values`, the problem's `low_rank` term and proximal weight
+    /// `rho`. Condensed, the exact blocks and the low-rank term are condensed and the
+    /// condensed Hessian is made positive definite (its eigenvalues at least `rho`): the
+    /// curvature that couples states and controls (the thrust turned by the attitude, say)
+    /// survives, where clamping each block first would drop it. The whole QP takes the
+    /// blocks clamped one by one, without the low-rank term.
     fn new(
         structure: &Structure,
         values: &[f64],
+        low_rank: Option<&LowRankHessian>,
         rho: f64,
         amat: &CscMatrix<f64>,
         at_bound: &[usize],
@@ -918,6 +957,10 @@ impl Qp {
         let condensed = structure.condensing.as_ref().and_then(|c| {
             let exact = structure.hessian(values, rho, false);
             CondensedQp::new(&exact, amat, structure.dims.m_eq, c)
+                .and_then(|cq| match low_rank {
+                    Some(term) => cq.with_low_rank(term),
+                    None => Ok(cq),
+                })
                 .and_then(|cq| cq.convexified(rho, at_bound, active_rows))
                 .ok()
         });
@@ -953,11 +996,12 @@ impl Qp {
         amat: &CscMatrix<f64>,
         b: &[f64],
         me: usize,
-        max_iter: Option<u32>,
+        s: &SparseSqpSettings,
     ) -> Result<CscSolution, SolverError> {
+        let tol = Some(s.qp_tol);
         match self {
-            Qp::Full(h) => solve_csc(h, g, amat, b, me, max_iter),
-            Qp::Condensed(c) => c.solve(g, b, max_iter),
+            Qp::Full(h) => solve_csc(h, g, amat, b, me, s.qp_max_iter, tol),
+            Qp::Condensed(c) => c.solve(g, b, s.qp_max_iter, tol),
         }
     }
 }

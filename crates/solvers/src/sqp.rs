@@ -969,6 +969,7 @@ impl<Q: QpSolver> Sqp<Q> {
             max_trials: s.max_backtracks,
             shrink: Shrink::Interpolate,
             on_failure: 0.1,
+            corrections: 1,
         };
         let slope = MeritSlope { phi0, phi_ref, dd };
         let merit = |pt: Point| {
