@@ -1,8 +1,8 @@
 //! Whole-solve benchmarks of the docking planner on the case of `examples/docking.toml`
 //! (Boyarko, Yakimenko & Romano 2011: a chaser 10 m from a target tumbling at 2.2 deg/s),
-//! both modes, orders 5 and 7, 50 points, the bounds met on the continuous controls, and the
-//! full mode's pseudospectral reference (40 nodes after 20, from the order-5 plan). Order 5
-//! is the baseline of order 7 and of the reference in the same run.
+//! both modes, orders 5 and 7, 50 points, the bounds met on the continuous controls, and each
+//! mode's pseudospectral reference (40 nodes after 20, from the order-5 plan). Order 5 is the
+//! baseline of order 7 and of the reference in the same run.
 //!
 //! `cargo bench --bench docking`
 #[cfg(feature = "mimalloc")]
@@ -43,14 +43,12 @@ fn bench(c: &mut Criterion) {
             g.bench_function(BenchmarkId::new(format!("{name}_order{order}"), 50), |b| {
                 b.iter(|| solve(&d, &s).unwrap().tf)
             });
-            // (the port mode's reference takes most of a minute and stops `Acceptable`)
-            if name == "full" && order == 5 {
+            if order == 5 {
                 let rs = ReferenceSettings::default();
                 let r = solve_reference(&sol, &rs).expect("reference solve");
-                assert!(r.status.is_converged(), "reference: {:?}", r.status);
-                g.bench_function(BenchmarkId::new("full_pseudospectral", rs.nodes), |b| {
-                    b.iter(|| solve_reference(&sol, &rs).unwrap().tf)
-                });
+                assert!(r.status.is_converged(), "{name} reference: {:?}", r.status);
+                let id = BenchmarkId::new(format!("{name}_pseudospectral"), rs.nodes);
+                g.bench_function(id, |b| b.iter(|| solve_reference(&sol, &rs).unwrap().tf));
             }
         }
     }

@@ -1,7 +1,7 @@
 //! Plan the docking of a chaser with a tumbling target (the case of Boyarko, Yakimenko &
 //! Romano 2011, `examples/docking.toml`) with IDVD in both modes, orders 5 and 7, with and
 //! without the CW frame's rotation in the attitude dynamics, and check every plan by flying
-//! chaser and target forward; with `reference`, also the pseudospectral optimum (minutes).
+//! chaser and target forward; with `reference`, also the pseudospectral optimum (seconds).
 //!
 //! `cargo run --release --example docking -- [points] [reference]`
 use idvd::attitude::Quat;

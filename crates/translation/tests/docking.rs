@@ -201,31 +201,38 @@ fn bad_input_is_a_typed_error() {
     assert!(matches!(solve(&d, &s), Err(TransferError::Invalid(m)) if m.contains("span_factor")));
 }
 
-/// The pseudospectral docking (few nodes, to stay quick) from the IDVD plan: it converges
-/// (KKT to 1e-8 in scaled units), its Lagrange controls fly to the port, and it docks
-/// earlier than the IDVD plan, whose curves are smooth where the optimum is bang-bang.
+/// The pseudospectral docking from the IDVD plan, in both modes: it converges (KKT to 1e-8
+/// in scaled units), its Lagrange controls fly to the port, and it docks earlier than the
+/// IDVD plan, whose curves are smooth where the optimum is bang-bang. The full mode on 24
+/// nodes, to stay quick; the port mode with the default 20 then 40 nodes, where it converges
+/// only with the curvature of the final conditions (the chaser's free final attitude lies in
+/// their null space); on one 24- or 40-node mesh it stops `Acceptable`.
 #[test]
 fn the_pseudospectral_docking_flies_and_bounds_the_plan_from_below() {
     use translation::docking::reference::{solve_reference, verify_reference, ReferenceSettings};
-    let d = Docking::literature(full());
-    let sol = solve(&d, &settings(5, 25)).unwrap();
-    let rs = ReferenceSettings {
+    let port = DockingMode::Port {
+        q_dock: Quat::new(Q_DOCK[0], Q_DOCK[1], Q_DOCK[2], Q_DOCK[3]),
+    };
+    let quick = ReferenceSettings {
         nodes: 24,
         coarse_nodes: None,
         sqp: solvers::SparseSqpSettings::default().max_iter(150),
         ..ReferenceSettings::default()
     };
-    let r = solve_reference(&sol, &rs).unwrap();
-    assert!(r.status.is_converged(), "{:?}", r.status);
-    let v = verify_reference(&d, &r).unwrap();
-    assert!(v.passed, "{v:?}");
-    assert!(r.tf < sol.tf, "pseudospectral {} IDVD {}", r.tf, sol.tf);
-    assert!(
-        r.tf > 0.8 * sol.tf,
-        "pseudospectral {} IDVD {}",
-        r.tf,
-        sol.tf
-    );
+    for (mode, rs) in [(full(), quick), (port, ReferenceSettings::default())] {
+        let d = Docking::literature(mode);
+        let sol = solve(&d, &settings(5, 25)).unwrap();
+        let r = solve_reference(&sol, &rs).unwrap();
+        assert!(r.status.is_converged(), "{mode:?}: {:?}", r.status);
+        let v = verify_reference(&d, &r).unwrap();
+        assert!(v.passed, "{mode:?}: {v:?}");
+        assert!(
+            r.tf < sol.tf && r.tf > 0.8 * sol.tf,
+            "{mode:?}: pseudospectral {} IDVD {}",
+            r.tf,
+            sol.tf
+        );
+    }
 }
 
 /// The planner's dual-number Jacobian of the coupled model equals central differences of its
