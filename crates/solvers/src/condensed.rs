@@ -286,23 +286,9 @@ impl CondensedQp {
             1.0,
             Par::Seq,
         );
-        let mut wgz = Mat::<f64>::zeros(k, nf);
-        faer::linalg::matmul::matmul(
-            wgz.as_mut(),
-            Accum::Replace,
-            w.as_ref(),
-            gz.as_ref(),
-            1.0,
-            Par::Seq,
-        );
-        let mut add = Mat::<f64>::zeros(nf, nf);
-        faer::linalg::matmul::matmul(
-            add.as_mut(),
-            Accum::Replace,
+        let add = product(
             gz.as_ref().transpose(),
-            wgz.as_ref(),
-            1.0,
-            Par::Seq,
+            product(w.as_ref(), gz.as_ref()).as_ref(),
         );
         let rp = &mut self.reduced_p;
         for j in 0..nf {
@@ -652,11 +638,6 @@ fn raised(
         .map_err(|e| SolverError::QpFailed(format!("condensed Hessian: {e:?}")))?;
     let (u, s) = (evd.U(), evd.S().column_vector());
     let d: Vec<f64> = (0..n).map(|k| s[k].max(floor)).collect();
-    let product = |left: MatRef<'_, f64>, right: MatRef<'_, f64>| {
-        let mut out = Mat::<f64>::zeros(left.nrows(), right.ncols());
-        faer::linalg::matmul::matmul(out.as_mut(), Accum::Replace, left, right, 1.0, Par::Seq);
-        out
-    };
     let ud = Mat::<f64>::from_fn(n, n, |i, k| u[(i, k)] * d[k]);
     let ui = Mat::<f64>::from_fn(n, n, |i, k| u[(i, k)] / d[k]);
     let utb = product(u.transpose(), b.as_ref());
@@ -664,6 +645,13 @@ fn raised(
         Some(product(ud.as_ref(), u.transpose())),
         product(ui.as_ref(), utb.as_ref()),
     ))
+}
+
+/// `left right`.
+fn product(left: MatRef<'_, f64>, right: MatRef<'_, f64>) -> Mat<f64> {
+    let mut out = Mat::<f64>::zeros(left.nrows(), right.ncols());
+    faer::linalg::matmul::matmul(out.as_mut(), Accum::Replace, left, right, 1.0, Par::Seq);
+    out
 }
 
 /// Index in a vector ordered `[dependent..., free...]`.

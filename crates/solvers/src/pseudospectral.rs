@@ -1205,17 +1205,17 @@ pub(crate) mod tests {
             1
         }
         fn dynamics<T: Scalar>(&self, x: &[T], u: &[T], dx: &mut [T]) {
-            dx[0] = x[1];
-            dx[1] = u[0] - x[0] * x[0] * 0.3;
+            DoubleIntegrator.dynamics(x, u, dx);
+            dx[1] -= x[0] * x[0] * 0.3;
         }
         fn control_bounds(&self) -> (Vec<f64>, Vec<f64>) {
-            (vec![-1.0], vec![1.0])
+            DoubleIntegrator.control_bounds()
         }
         fn initial_state(&self) -> Vec<f64> {
-            vec![0.0, 0.0]
+            DoubleIntegrator.initial_state()
         }
         fn final_state(&self) -> Vec<f64> {
-            vec![1.0, 0.0]
+            DoubleIntegrator.final_state()
         }
         fn final_dim(&self) -> usize {
             1
@@ -1224,7 +1224,7 @@ pub(crate) mod tests {
             r[0] = x[0] * x[0] + x[0] * x[1] + x[1] * x[1] - T::cst(1.0);
         }
         fn final_time_bounds(&self) -> (f64, f64) {
-            (0.1, 10.0)
+            DoubleIntegrator.final_time_bounds()
         }
     }
 
