@@ -216,11 +216,11 @@ mod tests {
         };
         // the full step's merit 0.49; each correction of a point p moves it to p - 10 with
         // merit 0.4, then 0.2, then 0.0 (only the last one enough)
-        let merit = |p: f64| match p {
-            p if p == 1.0 => 0.49,
-            p if p == -9.0 => 0.4,
-            p if p == -19.0 => 0.2,
-            _ => 0.0,
+        let merit = |p: f64| {
+            [(1.0, 0.49), (-9.0, 0.4), (-19.0, 0.2)]
+                .iter()
+                .find(|e| e.0 == p)
+                .map_or(0.0, |e| e.1)
         };
         let corrected = |p: &f64| {
             Some(Trial {
