@@ -130,7 +130,7 @@ fn monte_carlo(
         without.push(b.summary.final_attitude_error_deg);
         missed += a.summary.replans_missed + a.summary.replans_failed;
         replans += a.replans.len();
-        times.extend(a.replans.iter().map(|r| r.solve_time_s));
+        times.extend(a.replan_times_s.iter().copied());
     }
     println!(
         "{n} seeds: final attitude error at t_f + {} s (deg)",
@@ -147,8 +147,8 @@ fn monte_carlo(
         );
     }
     println!(
-        "{replans} replans, {missed} discarded (deadline {} ms); solve time median {:.2} ms, 95th percentile {:.2} ms, max {:.2} ms",
-        1e3 * sim.deadline,
+        "{replans} replans, {missed} discarded (budget {} SQP iterations); solve time median {:.2} ms, 95th percentile {:.2} ms, max {:.2} ms",
+        sim.replan_iterations,
         1e3 * quantile(&times, 0.5),
         1e3 * quantile(&times, 0.95),
         1e3 * quantile(&times, 1.0)

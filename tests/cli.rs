@@ -487,10 +487,7 @@ fn a_docking_spec_docks_and_reports_the_ports() {
 fn simulate_flies_the_plan_and_names_bad_keys() {
     let (csv, json) = (tmp("sim.csv"), tmp("sim.json"));
     let spec = tmp("sim.toml");
-    // (a generous deadline: the outcome must not depend on the machine's load)
-    let good = std::fs::read_to_string("examples/closed_loop.toml")
-        .unwrap()
-        .replace("deadline = 0.01 ", "deadline = 1.0  ");
+    let good = std::fs::read_to_string("examples/closed_loop.toml").unwrap();
     std::fs::write(&spec, &good).unwrap();
     let out = idvd()
         .args([
@@ -517,8 +514,9 @@ fn simulate_flies_the_plan_and_names_bad_keys() {
         "replans",
         "replans_missed",
         "replans_failed",
-        "replan_time_median_s",
-        "replan_time_max_s",
+        "replan_iterations_median",
+        "replan_iterations_max",
+        "reached",
         "saturated_time_s",
         "max_command_jump",
         "tf_planned",
@@ -751,4 +749,183 @@ fn a_closed_stdout_ends_the_command_without_a_panic() {
         status.success() || status.signal() == Some(libc::SIGPIPE),
         "{status:?}: {err}"
     );
+}
+
+/// `simulate` on inputs that would turn the state non-finite, or that name an inadmissible
+/// simulated body, or an endless run: exit 2 naming the key, before any work; and a run
+/// that ends far from its target exits 1 and says so.
+#[test]
+fn simulate_checks_the_physics_of_its_inputs_and_says_when_it_misses() {
+    let spec = tmp("sim-physics.toml");
+    let good = std::fs::read_to_string("examples/closed_loop.toml").unwrap();
+    let json = tmp("sim-physics.json");
+    let run = |text: &str| {
+        std::fs::write(&spec, text).unwrap();
+        let _ = std::fs::remove_file(&json);
+        idvd()
+            .args([
+                "simulate",
+                spec.to_str().unwrap(),
+                "--json",
+                json.to_str().unwrap(),
+            ])
+            .output()
+            .unwrap()
+    };
+    let set = |key: &str, value: &str| {
+        let line = good
+            .lines()
+            .find(|l| l.starts_with(&format!("{key} =")))
+            .unwrap_or_else(|| panic!("{key} in the example"));
+        good.replace(line, &format!("{key} = {value}"))
+    };
+    for (text, key) in [
+        (
+            set("disturbance_torque", "[1e308, 0.0, 0.0]"),
+            "simulation.disturbance_torque",
+        ),
+        (
+            set("disturbance_torque", "[0.0, 1.5, 0.0]"),
+            "simulation.disturbance_torque",
+        ),
+        (
+            set("noise_attitude_deg", "1e308"),
+            "simulation.noise_attitude_deg",
+        ),
+        (set("noise_rate", "1e308"), "simulation.noise_rate"),
+        (set("bandwidth", "1e200"), "simulation.bandwidth"),
+        (set("damping", "1e308"), "simulation.damping"),
+        (
+            set("control_period", "1e308").replace("replan_period = 0.25", "replan_period = 0.0"),
+            "simulation.control_period",
+        ),
+        (
+            set(
+                "inertia_error",
+                "[[-2.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]",
+            ),
+            "simulation.inertia_error",
+        ),
+        (
+            set(
+                "inertia_error",
+                "[[0.0, 0.3, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]",
+            ),
+            "simulation.inertia_error",
+        ),
+        (set("hold", "1e6"), "simulation.hold"),
+        (set("plan_margin", "1e-6"), "simulation.replan_period"),
+        (
+            set("replan_iterations", "0"),
+            "simulation.replan_iterations",
+        ),
+        (format!("{good}\ndeadline = -1.0\n"), "simulation.deadline"),
+    ] {
+        let started = std::time::Instant::now();
+        let out = run(&text);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{key}: {err}");
+        assert!(err.contains(key), "{key}: {err}");
+        assert!(!json.exists(), "{key}");
+        assert!(started.elapsed().as_secs_f64() < 30.0, "{key}");
+    }
+    // a body four times heavier than planned, no replanning: far off at t_f + hold
+    let heavy = set("inertia_error", "[3.0, 3.0, 3.0]")
+        .replace("replan_period = 0.25", "replan_period = 0.0");
+    let out = run(&heavy);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("not reached"), "{err}");
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(s["reached"], serde_json::Value::Bool(false));
+    assert!(s["final_attitude_error_deg"].as_f64().unwrap() > 0.1);
+}
+
+/// The same spec and seed give the same JSON on an idle machine and beside six busy
+/// processes: a replan's budget is counted in SQP iterations, not timed.
+#[test]
+fn simulate_is_reproducible_under_load() {
+    let spec = tmp("sim-load.toml");
+    let text = std::fs::read_to_string("examples/closed_loop.toml")
+        .unwrap()
+        .replace("noise_attitude_deg = 0.0", "noise_attitude_deg = 0.005")
+        .replace("noise_rate = 0.0", "noise_rate = 1e-4");
+    std::fs::write(&spec, text).unwrap();
+    let run = |name: &str| {
+        let json = tmp(name);
+        let out = idvd()
+            .args([
+                "simulate",
+                spec.to_str().unwrap(),
+                "--json",
+                json.to_str().unwrap(),
+                "--quiet",
+            ])
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        std::fs::read_to_string(json).unwrap()
+    };
+    let idle = run("sim-idle.json");
+    let mut busy: Vec<std::process::Child> = (0..6)
+        .map(|_| {
+            Command::new("sh")
+                .args(["-c", "while :; do :; done"])
+                .spawn()
+                .unwrap()
+        })
+        .collect();
+    let loaded = run("sim-loaded.json");
+    for c in &mut busy {
+        let _ = c.kill();
+        let _ = c.wait();
+    }
+    assert_eq!(idle, loaded);
+    let s: serde_json::Value = serde_json::from_str(&idle).unwrap();
+    assert!(s["replans"].as_u64().unwrap() >= 8, "{s}");
+}
+
+/// `--csv -` writes the trajectory to standard output (the report moves to standard error),
+/// and a figure must be named `.svg`.
+#[test]
+fn a_dash_is_standard_output_and_figures_are_svg_files() {
+    let out = idvd()
+        .args([
+            "solve",
+            "examples/table2_case1_180.toml",
+            "--csv",
+            "-",
+            "--samples",
+            "11",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    let mut lines = text.lines();
+    assert!(lines.next().unwrap().starts_with("t,"), "{text}");
+    assert_eq!(lines.count(), 11, "{text}");
+    assert!(String::from_utf8_lossy(&out.stderr).contains("t_f ="));
+    let png = tmp("slew.png");
+    let out = idvd()
+        .args([
+            "solve",
+            "examples/table2_case1_180.toml",
+            "--plot",
+            png.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--plot"));
+    assert!(!png.exists());
 }

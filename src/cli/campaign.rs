@@ -2,6 +2,7 @@
 use super::output::Outputs;
 use super::CliError;
 use crate::campaign::{run, table, CampaignOptions};
+use std::io::Write;
 use std::path::Path;
 
 /// The `campaign` subcommand: 0 unless a case panicked, a success failed its check, or the
@@ -14,7 +15,7 @@ pub fn command(
     let requested: Vec<(&'static str, &Path)> = json.map(|p| ("--json", p)).into_iter().collect();
     let mut outputs = Outputs::stage(&[], &requested)?;
     let r = run(o);
-    print!("{}", table(&r));
+    let _ = write!(outputs.report(), "{}", table(&r));
     let text = serde_json::to_string_pretty(&r).map_err(|e| CliError::Failed(e.to_string()))?;
     outputs.write_text("--json", &text)?;
     outputs.commit()?;

@@ -33,6 +33,7 @@ use reader::short_list;
 use solve::{SolveOptions, MAX_SAMPLES};
 use spec::Spec;
 use std::ffi::OsString;
+use std::io::Write;
 use std::path::PathBuf;
 
 /// Why a command failed.
@@ -87,14 +88,15 @@ enum Command {
     Solve {
         /// The spec file (see README).
         spec: PathBuf,
-        /// Write the trajectory as CSV.
+        /// Write the trajectory as CSV (- for standard output).
         #[arg(long)]
         csv: Option<PathBuf>,
-        /// Write a JSON summary.
+        /// Write a JSON summary (- for standard output).
         #[arg(long)]
         json: Option<PathBuf>,
         /// Draw the trajectory's time histories (states, controls against their bounds,
-        /// lambda(tau)) as SVG, sampled at --samples (default 1001) equally spaced tau.
+        /// lambda(tau)) as SVG (the file must end in .svg), sampled at --samples (default
+        /// 1001, at most 4001 for the figure) equally spaced tau.
         #[arg(long)]
         plot: Option<PathBuf>,
         /// Sample the trajectory at M equally spaced tau instead of the evaluation points
@@ -200,6 +202,7 @@ fn solve_cmd(
         requested.push(("--json", p));
     }
     if let Some(p) = &plot {
+        plot::check_svg_path("--plot", p)?;
         requested.push(("--plot", p));
     }
     let mut outputs = Outputs::stage(&[&spec_path], &requested)?;
@@ -224,7 +227,9 @@ fn solve_cmd(
     let text = serde_json::to_string_pretty(s).map_err(|e| CliError::Failed(e.to_string()))?;
     outputs.write_text("--json", &text)?;
     if plot.is_some() {
-        let t = out.trajectory(Some(samples.unwrap_or(plot::SAMPLES)))?;
+        // (the figure is drawn from at most plot::MAX_SAMPLES of the samples)
+        let n = samples.unwrap_or(plot::SAMPLES).min(plot::MAX_SAMPLES);
+        let t = out.trajectory(Some(n))?;
         let title = format!(
             "idvd solve {}: {} t_f = {:.4} s, {}",
             spec_path.display(),
@@ -235,6 +240,7 @@ fn solve_cmd(
         let svg = plot::time_histories(&t, &plot::control_bounds(&spec), &title)?;
         outputs.write_text("--plot", &svg)?;
     }
+    let mut report = outputs.report();
     outputs.commit()?;
     if !quiet {
         let (what, nodes, dense) = match (s.max_abs_torque_nodes, s.max_abs_force_nodes) {
@@ -243,7 +249,8 @@ fn solve_cmd(
             _ => ("u", [f64::NAN; 3], [f64::NAN; 3]),
         };
         let round = |v: [f64; 3]| v.map(|x| (x * 1e4).round() / 1e4);
-        println!(
+        let _ = writeln!(
+            report,
             "{} t_f = {:.4} s  status {}  time {:.3} ms (median of {})  max|{what}| nodes {}  dense {}",
             s.method,
             s.tf,
@@ -254,7 +261,8 @@ fn solve_cmd(
             short_list(&round(dense)),
         );
         if let (Some(d), Some(f)) = (&s.docking, s.max_abs_force_dense) {
-            println!(
+            let _ = writeln!(
+                report,
                 "  docked in the forward flight: ports {:.1e} m, {:.1e} m/s apart{}; max|F| dense {}; closest approach {:.4} m",
                 d.port_position_error_m,
                 d.port_velocity_error_mps,

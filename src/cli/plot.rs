@@ -15,6 +15,24 @@ use plotters::prelude::*;
 /// Samples of a figure unless `--samples` says otherwise.
 pub const SAMPLES: usize = 1001;
 
+/// Most samples a figure is drawn from: more than a screen shows, and a million-sample SVG
+/// would be a hundred megabytes.
+pub const MAX_SAMPLES: usize = 4001;
+
+/// Check that a figure's path names an SVG file (the only format drawn), so that a `.png`
+/// name never holds SVG text.
+pub fn check_svg_path(flag: &str, p: &std::path::Path) -> Result<(), crate::cli::CliError> {
+    let svg = p.extension().is_some_and(|e| e.eq_ignore_ascii_case("svg"));
+    if svg || crate::cli::output::is_stdout(p) {
+        Ok(())
+    } else {
+        Err(crate::cli::CliError::Usage(format!(
+            "{flag} {}: figures are drawn as SVG; name the file *.svg",
+            p.display()
+        )))
+    }
+}
+
 /// Pixel size of one panel.
 const PANEL: (u32, u32) = (900, 240);
 

@@ -16,6 +16,7 @@ use flatness_core::SpeedLawKind;
 use serde::Serialize;
 use solvers::argmin_sqp::SqpObservers;
 use std::fmt::Write as _;
+use std::io::Write as _;
 use std::path::Path;
 use std::time::Instant;
 
@@ -509,12 +510,13 @@ pub fn command(o: &ReproduceOptions) -> Result<u8, CliError> {
     }
     // every output is checked (and staged) before the long run
     let mut outputs = Outputs::stage(&[], &requested)?;
-    println!("Reproducing Tables 2-6 (IDVD in the paper's setting: Eq. 20 with a..e >= 0, torque bound at tau = linspace(0, 1, N));");
-    println!("'free' = Eq. 36 with only lambda > 0 on [0, 1]. Times are ours (this machine) beside the paper's MATLAB times.");
-    println!("Gauss pseudospectral rows: LG collocation, final state by Gauss quadrature, sparse SQP with Clarabel QPs, started from our best IDVD solution (nodes > 25: from the 25-node solution).");
+    let mut report = outputs.report();
+    let _ = writeln!(report, "Reproducing Tables 2-6 (IDVD in the paper's setting: Eq. 20 with a..e >= 0, torque bound at tau = linspace(0, 1, N));");
+    let _ = writeln!(report, "'free' = Eq. 36 with only lambda > 0 on [0, 1]. Times are ours (this machine) beside the paper's MATLAB times.");
+    let _ = writeln!(report, "Gauss pseudospectral rows: LG collocation, final state by Gauss quadrature, sparse SQP with Clarabel QPs, started from our best IDVD solution (nodes > 25: from the 25-node solution).");
     let rows = rows(o.quick, |r| {
         if r.start.is_some() {
-            println!(
+            let _ = writeln!(report,
                 "table {} {:>9} {:>12} {:>4} nodes: paper {:.4}  ours {:.4} ({:+.2}%)  {:.2} s  {} iterations  {}",
                 r.table,
                 r.method,
@@ -529,7 +531,7 @@ pub fn command(o: &ReproduceOptions) -> Result<u8, CliError> {
             );
             return;
         }
-        println!(
+        let _ = writeln!(report,
             "table {} {:>9} {:>5} {:>4}: paper {:.4}  ours {:.4} ({:+.2}%)  {:.1} ms  {}  overshoot {:.1e}  free {}",
             r.table,
             r.method,
@@ -542,10 +544,10 @@ pub fn command(o: &ReproduceOptions) -> Result<u8, CliError> {
             r.status,
             r.dense_overshoot,
             r.tf_free.map(|t| format!("{t:.4}")).unwrap_or_default()
-        )
+        );
     });
     let md_text = markdown(&rows);
-    println!("{md_text}");
+    let _ = writeln!(report, "{md_text}");
     let json = serde_json::to_string_pretty(&rows)
         .map_err(|e| CliError::Failed(format!("--json: {e}")))?;
     outputs.write_text("--json", &json)?;
@@ -556,7 +558,12 @@ pub fn command(o: &ReproduceOptions) -> Result<u8, CliError> {
             w.write_all(svg.as_bytes())
                 .map_err(|e| CliError::Io(format!("--figures {}: {e}", path.display())))?;
         }
-        println!("figure of table {} drawn: {}", case.table, path.display());
+        let _ = writeln!(
+            report,
+            "figure of table {} drawn: {}",
+            case.table,
+            path.display()
+        );
     }
     outputs.commit()?;
     let failed = rows
@@ -599,7 +606,7 @@ pub fn command(o: &ReproduceOptions) -> Result<u8, CliError> {
         if !bad.is_empty() {
             return Ok(1);
         }
-        println!("check: every IDVD row within 0.5 % of the paper, every eigenaxis row at the closed form, every 100-node pseudospectral row within 0.2 % of the paper");
+        let _ = writeln!(report, "check: every IDVD row within 0.5 % of the paper, every eigenaxis row at the closed form, every 100-node pseudospectral row within 0.2 % of the paper");
     }
     Ok(0)
 }

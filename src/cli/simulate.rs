@@ -20,16 +20,18 @@ const SIMULATION_KEYS: &[&str] = &[
     "seed",
     "control_period",
     "replan_period",
+    "replan_iterations",
     "deadline",
     "final_phase",
     "bandwidth",
     "damping",
     "hold",
     "plan_margin",
+    "attitude_tolerance_deg",
+    "rate_tolerance",
 ];
 
-/// Longest simulated span in control periods (the CSV holds one row per period).
-pub const MAX_STEPS: f64 = 1e7;
+pub use attitude::closed_loop::MAX_STEPS;
 
 /// `[simulation]`: the closed-loop settings (defaults of [`ClosedLoopSettings`] for the keys
 /// left out).
@@ -55,18 +57,28 @@ pub fn settings(s: &Section) -> Result<ClosedLoopSettings, SpecError> {
             .unwrap_or(d.seed),
         control_period: num("control_period", d.control_period)?,
         replan_period: num("replan_period", d.replan_period)?,
-        deadline: num("deadline", d.deadline)?,
+        replan_iterations: s
+            .integer("replan_iterations", 1, 1_000_000)?
+            .map_or(d.replan_iterations, |v| v as usize),
+        deadline: s.number("deadline")?,
         final_phase: num("final_phase", d.final_phase)?,
         bandwidth: num("bandwidth", d.bandwidth)?,
         damping: num("damping", d.damping)?,
         hold: num("hold", d.hold)?,
         plan_margin: num("plan_margin", d.plan_margin)?,
+        attitude_tolerance_deg: num("attitude_tolerance_deg", d.attitude_tolerance_deg)?,
+        rate_tolerance: num("rate_tolerance", d.rate_tolerance)?,
     };
-    c.validate().map_err(|e| match e {
+    c.validate().map_err(|e| spec_error(s, e))?;
+    Ok(c)
+}
+
+/// A settings error as a spec error naming its key in `[simulation]`.
+fn spec_error(s: &Section, e: SimulationError) -> SpecError {
+    match e {
         SimulationError::Invalid { key, message } => err(&s.key(key), message),
         other => err(&s.key(""), other),
-    })?;
-    Ok(c)
+    }
 }
 
 /// The JSON summary of `idvd simulate`.
@@ -118,9 +130,9 @@ pub fn command(
             )))
         }
     };
-    let sim =
-        settings(&Section::new("simulation", &sim_table, SIMULATION_KEYS).map_err(CliError::Spec)?)
-            .map_err(CliError::Spec)?;
+    let section =
+        Section::new("simulation", &sim_table, SIMULATION_KEYS).map_err(CliError::Spec)?;
+    let sim = settings(&section).map_err(CliError::Spec)?;
     let spec = Spec::from_table(&root).map_err(CliError::Spec)?;
     let a = match &spec {
         Spec::Attitude(a) => a,
@@ -138,14 +150,23 @@ pub fn command(
         )));
     };
     let m = &a.maneuver;
-    // the span in control periods, before any work: a one-row-per-period CSV must stay sane
+    sim.validate_for(m)
+        .map_err(|e| CliError::Spec(spec_error(&section, e)))?;
+    // the span in control periods, before any work: a one-row-per-period CSV must stay sane.
+    // The plan uses plan_margin of the bounds, and the eigenaxis time grows as the inverse
+    // square root of the torque (the simulation checks the plan's own t_f again)
     let eig = attitude::EigenaxisSlew::rest_to_rest(&m.body, &m.bounds, m.q0, m.qf)
-        .map(|e| e.tf)
+        .map(|e| e.tf / sim.plan_margin.sqrt())
         .unwrap_or(0.0);
     let steps = (2.0 * eig + sim.hold) / sim.control_period;
     if steps > MAX_STEPS {
+        let key = if sim.hold > 2.0 * eig {
+            "simulation.hold"
+        } else {
+            "simulation.control_period"
+        };
         return Err(CliError::Spec(err(
-            "simulation.control_period",
+            key,
             format!(
                 "about {} control periods: at most {} are supported",
                 short(steps),
@@ -161,7 +182,10 @@ pub fn command(
         requested.push(("--json", p));
     }
     let mut outputs = Outputs::stage(&[spec_path], &requested)?;
-    let run = simulate(m, plan, &sim).map_err(|e| CliError::Failed(e.to_string()))?;
+    let run = simulate(m, plan, &sim).map_err(|e| match e {
+        e @ SimulationError::Invalid { .. } => CliError::Spec(spec_error(&section, e)),
+        e => CliError::Failed(e.to_string()),
+    })?;
     if let Some(w) = outputs.writer("--csv") {
         write_csv(&run, w).map_err(|e| CliError::Io(format!("--csv: {e}")))?;
     }
@@ -173,12 +197,15 @@ pub fn command(
     let text =
         serde_json::to_string_pretty(&report).map_err(|e| CliError::Failed(e.to_string()))?;
     outputs.write_text("--json", &text)?;
+    let mut report = outputs.report();
     outputs.commit()?;
     if !quiet {
         let s = &run.summary;
         let ms = |v: Option<f64>| v.map_or("-".into(), |x| format!("{:.2} ms", 1e3 * x));
-        println!(
-            "closed loop: planned t_f = {:.4} s; at t_f + {} s the attitude is {:.4} deg and the rate {:.2e} rad/s off; {} replans ({} missed the deadline, {} failed), median {}, max {}; command jump at a replan {:.2e} of the bound; saturated {:.2} s",
+        let times = &run.replan_times_s;
+        let _ = writeln!(
+            report,
+            "closed loop: planned t_f = {:.4} s; at t_f + {} s the attitude is {:.4} deg and the rate {:.2e} rad/s off; {} replans ({} over their budget, {} failed), median {}, max {}; command jump at a replan {:.2e} of the bound; saturated {:.2} s",
             s.tf_planned,
             sim.hold,
             s.final_attitude_error_deg,
@@ -186,11 +213,22 @@ pub fn command(
             s.replans,
             s.replans_missed,
             s.replans_failed,
-            ms(s.replan_time_median_s),
-            ms(s.replan_time_max_s),
+            ms(attitude::closed_loop::median(times)),
+            ms(times.iter().copied().reduce(f64::max)),
             s.max_command_jump,
             s.saturated_time_s
         );
+    }
+    let s = &run.summary;
+    if !s.reached {
+        eprintln!(
+            "error: the target was not reached: at t_f + hold the attitude is {} deg off (tolerance {} deg) and the rate {} rad/s (tolerance {} rad/s)",
+            s.final_attitude_error_deg,
+            sim.attitude_tolerance_deg,
+            s.final_rate_error,
+            sim.rate_tolerance
+        );
+        return Ok(1);
     }
     Ok(0)
 }

@@ -20,12 +20,12 @@ fn case() -> (Maneuver, SlewSettings, ClosedLoopSettings) {
         points: 25,
         ..SlewSettings::default()
     };
-    // (a generous deadline: the outcome must not depend on the machine's load; the replan
-    // times on an idle machine are in the README, from examples/closed_loop.rs)
+    // (the default compute budget, counted in SQP iterations: the outcome does not depend on
+    // the machine's load; the replan times on an idle machine are in the README, from
+    // examples/closed_loop.rs)
     let sim = ClosedLoopSettings {
         inertia_error: InertiaError::PerAxis([0.1; 3]),
         disturbance_torque: [0.02, 0.0, 0.0],
-        deadline: 1.0,
         ..ClosedLoopSettings::default()
     };
     (m, plan, sim)
@@ -60,7 +60,8 @@ fn replanning_lands_closer_than_the_feedback_alone() {
     assert!(with
         .replans
         .iter()
-        .all(|r| r.outcome != ReplanOutcome::Applied || r.solve_time_s <= sim.deadline));
+        .all(|r| r.outcome != ReplanOutcome::Applied || r.iterations <= sim.replan_iterations));
+    assert!(a.reached);
     // the command within the bound, and continuous at the replans (the pinned start)
     assert!(a.max_command_ratio <= 1.0 + 1e-12);
     assert!(a.max_command_jump < 0.01, "{a:?}");

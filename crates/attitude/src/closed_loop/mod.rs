@@ -19,10 +19,19 @@
 //! target, with the start's angular acceleration pinned to the one the current command
 //! gives the nominal body (`alpha_0 = I^-1 (T - omega x I omega)`), so that the new plan's
 //! feed-forward torque starts where the command is, and warm-started from the previous
-//! plan. A replan that takes longer than the deadline (wall clock) or does not converge is
-//! discarded, and the previous plan continues. The simulation is paused while the planner
+//! plan. A replan that needs more than its compute budget (`replan_iterations` SQP
+//! iterations over all its starts) or does not converge is discarded, and the previous plan
+//! continues. The budget is counted, not timed, so a simulation with a seed gives the same
+//! result on any machine under any load; an optional wall-clock `deadline` discards, in
+//! addition, the replans that took longer than it on this machine (for timing studies,
+//! whose results then depend on the machine). The simulation is paused while the planner
 //! runs: a replan takes effect at the instant of its measurement. When the current plan has
 //! less than `final_phase` left, replanning stops and the feedback finishes the slew.
+//!
+//! The run reaches its target when, at `t_f + hold`, the attitude is within
+//! `attitude_tolerance_deg` and every body rate within `rate_tolerance` of the target
+//! ([`ClosedLoopSummary::reached`]). A state that stops being finite ends the run with
+//! [`SimulationError::NonFinite`].
 //!
 //! The plans use a fraction `plan_margin` of the torque bounds, the rest being the
 //! feedback's authority: a time-optimal plan at the full bound leaves none, and a body
@@ -50,11 +59,10 @@
 //! let plan = SlewSettings { order: 5, points: 25, ..SlewSettings::default() };
 //! let sim = ClosedLoopSettings {
 //!     inertia_error: InertiaError::PerAxis([0.1; 3]),
-//!     deadline: 1.0,
 //!     ..ClosedLoopSettings::default()
 //! };
 //! let run = simulate(&m, &plan, &sim).unwrap();
-//! assert!(run.summary.final_attitude_error_deg < 0.1);
+//! assert!(run.summary.reached && run.summary.final_attitude_error_deg < 0.1);
 //! assert!(run.summary.max_command_jump < 0.01);
 //! ```
 mod track;
@@ -72,6 +80,18 @@ use std::time::Instant;
 
 /// Relative margin inside the torque bounds of a replan's pinned start torque.
 pub const PIN_MARGIN: f64 = 1e-3;
+
+/// Most control periods a simulation spans (its log holds one step per period).
+pub const MAX_STEPS: f64 = 1e7;
+
+/// Most replans a simulation makes (`t_f / replan_period`).
+pub const MAX_REPLANS: f64 = 1e4;
+
+/// Largest rate-noise deviation, rad/s (beyond any gyro's).
+pub const MAX_NOISE_RATE: f64 = 10.0;
+
+/// Largest damping ratio of the feedback.
+pub const MAX_DAMPING: f64 = 10.0;
 
 /// Why a simulation could not run.
 #[derive(Debug, thiserror::Error)]
@@ -93,6 +113,14 @@ pub enum SimulationError {
     /// The integration of the body failed.
     #[error("integration: {0}")]
     Integration(#[from] flatness_core::CoreError),
+    /// The simulated state stopped being finite.
+    #[error("the simulated state is not finite at t = {t} s ({what})")]
+    NonFinite {
+        /// Simulation time, s.
+        t: f64,
+        /// What turned non-finite.
+        what: &'static str,
+    },
 }
 
 /// The inertia the simulated body has, relative to the plan's nominal one.
@@ -123,8 +151,14 @@ pub struct ClosedLoopSettings {
     pub control_period: f64,
     /// Replan period, s (0: no replanning).
     pub replan_period: f64,
-    /// Wall-clock deadline of a replan, s.
-    pub deadline: f64,
+    /// Compute budget of a replan: SQP iterations over all its starts. A replan that needs
+    /// more is late and discarded; counted, not timed, so results do not depend on the
+    /// machine.
+    pub replan_iterations: usize,
+    /// Optional wall-clock deadline of a replan, s, for timing studies: a replan that took
+    /// longer on this machine is discarded too (results then depend on the machine's speed
+    /// and load).
+    pub deadline: Option<f64>,
     /// Replanning stops when the current plan has less than this left, s.
     pub final_phase: f64,
     /// Natural frequency of the feedback, rad/s.
@@ -136,6 +170,10 @@ pub struct ClosedLoopSettings {
     /// Fraction of the actuator bounds the plans may use (the rest is the feedback's
     /// authority against model errors and disturbances), in `(0, 1]`.
     pub plan_margin: f64,
+    /// The target is reached when the final attitude error is at most this, degrees.
+    pub attitude_tolerance_deg: f64,
+    /// ... and every final body-rate error at most this, rad/s.
+    pub rate_tolerance: f64,
 }
 
 impl Default for ClosedLoopSettings {
@@ -148,12 +186,15 @@ impl Default for ClosedLoopSettings {
             seed: 1,
             control_period: 0.01,
             replan_period: 0.25,
-            deadline: 0.01,
+            replan_iterations: 200,
+            deadline: None,
             final_phase: 0.5,
             bandwidth: 10.0,
             damping: 0.9,
             hold: 0.5,
             plan_margin: 0.95,
+            attitude_tolerance_deg: 0.1,
+            rate_tolerance: 1e-2,
         }
     }
 }
@@ -185,18 +226,27 @@ pub struct ClosedLoopSummary {
     pub final_attitude_error_deg: f64,
     /// Largest body-rate error against the target there, rad/s.
     pub final_rate_error: f64,
+    /// Whether both are within the settings' tolerances.
+    pub reached: bool,
     /// From when on the attitude error stays within 0.1 deg to the end of the simulation, s
     /// (absent if it does not).
     pub settle_time_s: Option<f64>,
     /// Replans that took effect.
     pub replans: usize,
-    /// Replans discarded for missing the deadline.
+    /// Replans discarded for exceeding their compute budget (or the wall-clock deadline).
     pub replans_missed: usize,
     /// Replans discarded for not converging.
     pub replans_failed: usize,
-    /// Median wall-clock time of the replans, s (absent without replans).
+    /// Median SQP iterations of the replans (absent without replans).
+    pub replan_iterations_median: Option<f64>,
+    /// Most SQP iterations of a replan.
+    pub replan_iterations_max: Option<usize>,
+    /// Median wall-clock time of the replans, s (absent without replans). Machine-dependent:
+    /// reported, and used, only with a wall-clock deadline; see [`ClosedLoopRun::replan_times_s`].
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub replan_time_median_s: Option<f64>,
-    /// Largest wall-clock time of a replan, s.
+    /// Largest wall-clock time of a replan, s (as above).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub replan_time_max_s: Option<f64>,
     /// Time with at least one axis saturated, s.
     pub saturated_time_s: f64,
@@ -212,7 +262,7 @@ pub struct ClosedLoopSummary {
 pub enum ReplanOutcome {
     /// The new plan took effect.
     Applied,
-    /// Converged after the deadline: discarded.
+    /// Converged beyond its compute budget (or after the wall-clock deadline): discarded.
     Missed,
     /// Did not converge (the status or error): discarded.
     Failed(String),
@@ -223,8 +273,11 @@ pub enum ReplanOutcome {
 pub struct Replan {
     /// Simulation time of the measurement it starts from, s.
     pub t: f64,
-    /// Wall-clock time of the solve, s.
-    pub solve_time_s: f64,
+    /// SQP iterations of the solve, over all its starts.
+    pub iterations: usize,
+    /// Wall-clock time of the solve, s (only with a wall-clock deadline).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub solve_time_s: Option<f64>,
     /// The new plan's duration, s (absent when the planner returned none).
     pub tf: Option<f64>,
     /// What became of it.
@@ -240,6 +293,8 @@ pub struct ClosedLoopRun {
     pub steps: Vec<Step>,
     /// Every replan.
     pub replans: Vec<Replan>,
+    /// Wall-clock time of every replan, s, in the order of `replans` (always measured).
+    pub replan_times_s: Vec<f64>,
 }
 
 impl ClosedLoopSettings {
@@ -269,10 +324,55 @@ impl ClosedLoopSettings {
                 ),
             );
         }
+        if let Some(d) = self.deadline {
+            if !positive(d) {
+                return bad("deadline", format!("must be positive, got {d}"));
+            }
+        }
+        if self.replan_iterations == 0 {
+            return bad("replan_iterations", "must be at least 1, got 0".into());
+        }
+        for (key, v) in [("bandwidth", self.bandwidth), ("damping", self.damping)] {
+            if !positive(v) {
+                return bad(key, format!("must be positive, got {v}"));
+            }
+        }
+        if self.damping > MAX_DAMPING {
+            return bad(
+                "damping",
+                format!("must be at most {MAX_DAMPING}, got {}", self.damping),
+            );
+        }
+        // the PD feedback acts through a zero-order hold: sampled at least ~6 times per
+        // radian of its natural motion (w_n dt <= 1, 2 zeta w_n dt <= 2), or the discrete
+        // loop is no longer the continuous one (and diverges as w_n dt nears 2)
+        let wdt = self.bandwidth * self.control_period;
+        if wdt > 1.0 {
+            // (at or below the default bandwidth the hold is what is too slow)
+            let key = if self.bandwidth <= Self::default().bandwidth {
+                "control_period"
+            } else {
+                "bandwidth"
+            };
+            return bad(
+                key,
+                format!(
+                    "bandwidth x control_period = {wdt:.3e}, at most 1: the feedback cannot be faster than its zero-order hold (lower bandwidth or control_period)"
+                ),
+            );
+        }
+        if self.damping * wdt > 1.0 {
+            return bad(
+                "damping",
+                format!(
+                    "damping x bandwidth x control_period = {:.3e}, at most 1: the rate feedback would overshoot within one hold",
+                    self.damping * wdt
+                ),
+            );
+        }
         for (key, v) in [
-            ("deadline", self.deadline),
-            ("bandwidth", self.bandwidth),
-            ("damping", self.damping),
+            ("attitude_tolerance_deg", self.attitude_tolerance_deg),
+            ("rate_tolerance", self.rate_tolerance),
         ] {
             if !positive(v) {
                 return bad(key, format!("must be positive, got {v}"));
@@ -287,6 +387,21 @@ impl ClosedLoopSettings {
             if !nonneg(v) {
                 return bad(key, format!("must be 0 or positive, got {v}"));
             }
+        }
+        if self.noise_attitude_deg > 180.0 {
+            return bad(
+                "noise_attitude_deg",
+                format!("must be at most 180, got {}", self.noise_attitude_deg),
+            );
+        }
+        if self.noise_rate > MAX_NOISE_RATE {
+            return bad(
+                "noise_rate",
+                format!(
+                    "must be at most {MAX_NOISE_RATE} rad/s, got {}",
+                    self.noise_rate
+                ),
+            );
         }
         if !(self.plan_margin > 0.0 && self.plan_margin <= 1.0) {
             return bad(
@@ -308,8 +423,32 @@ impl ClosedLoopSettings {
             InertiaError::Matrix(m) if m.iter().flatten().any(|v| !v.is_finite()) => {
                 bad("inertia_error", format!("must be finite, got {m:?}"))
             }
+            InertiaError::Matrix(m) if (0..3).any(|i| (0..3).any(|j| m[i][j] != m[j][i])) => {
+                bad("inertia_error", format!("must be symmetric, got {m:?}"))
+            }
             _ => Ok(()),
         }
+    }
+
+    /// Check every setting against the maneuver `m` too: the simulated body must be a rigid
+    /// body, and the disturbance within the actuator's authority on every axis (a larger one
+    /// no command can reject).
+    pub fn validate_for(&self, m: &Maneuver) -> Result<(), SimulationError> {
+        self.validate()?;
+        self.true_body(&m.body)?;
+        for i in 0..3 {
+            let authority = m.bounds.max[i].min(-m.bounds.min[i]);
+            let d = self.disturbance_torque[i];
+            if d.abs() >= authority {
+                return Err(SimulationError::Invalid {
+                    key: "disturbance_torque",
+                    message: format!(
+                        "|{d}| on axis {i} is not below the torque bound there ({authority}): no command can reject it"
+                    ),
+                });
+            }
+        }
+        Ok(())
     }
 
     /// The simulated body of the nominal `body`.
@@ -346,7 +485,7 @@ fn warm_start(track: &Track, t: f64) -> Vec<f64> {
 }
 
 /// The median of `v` (`None` when empty).
-fn median(v: &[f64]) -> Option<f64> {
+pub fn median(v: &[f64]) -> Option<f64> {
     let mut s = v.to_vec();
     s.sort_by(|a, b| a.total_cmp(b));
     let n = s.len();
@@ -365,7 +504,7 @@ pub fn simulate(
     plan: &SlewSettings,
     sim: &ClosedLoopSettings,
 ) -> Result<ClosedLoopRun, SimulationError> {
-    sim.validate()?;
+    sim.validate_for(m)?;
     let body = m.body;
     let truth = sim.true_body(&body)?;
     let bounds = m.bounds;
@@ -382,6 +521,29 @@ pub fn simulate(
         return Err(SimulationError::NotConverged(format!("{:?}", first.status)));
     }
     let tf_planned = first.tf;
+    let span = (tf_planned + sim.hold) / sim.control_period;
+    if span > MAX_STEPS {
+        return Err(SimulationError::Invalid {
+            key: if sim.hold > tf_planned {
+                "hold"
+            } else {
+                "control_period"
+            },
+            message: format!(
+                "t_f + hold = {} s is {span:.3e} control periods, at most {MAX_STEPS:e}",
+                tf_planned + sim.hold
+            ),
+        });
+    }
+    if sim.replan_period > 0.0 && tf_planned / sim.replan_period > MAX_REPLANS {
+        return Err(SimulationError::Invalid {
+            key: "replan_period",
+            message: format!(
+                "the plan lasts {tf_planned:.4e} s: {:.3e} replans, at most {MAX_REPLANS:e} (a longer replan_period, or a larger plan_margin for a shorter plan)",
+                tf_planned / sim.replan_period
+            ),
+        });
+    }
     let mut track = Track {
         plan: first,
         start: 0.0,
@@ -393,6 +555,12 @@ pub fn simulate(
         sim.bandwidth * sim.bandwidth,
         2.0 * sim.damping * sim.bandwidth,
     );
+    if !(kp.is_finite() && kd.is_finite()) {
+        return Err(SimulationError::NonFinite {
+            t: 0.0,
+            what: "feedback gains",
+        });
+    }
     let mut rng = SplitMix64::new(sim.seed);
     let noise_att = sim.noise_attitude_deg.to_radians();
     let mut x: Vec<f64> = m.q0.to_array().to_vec();
@@ -400,6 +568,7 @@ pub fn simulate(
     let mut steps = Vec::with_capacity(steps_n + 1);
     let mut log: Vec<Replan> = Vec::new();
     let mut replan_times = Vec::new();
+    let mut replan_iterations = Vec::new();
     let mut next_replan = sim.replan_period;
     let mut prev_cmd: Option<[f64; 3]> = None;
     let (mut saturated, mut max_jump, mut max_ratio) = (0.0, 0.0f64, 0.0f64);
@@ -462,10 +631,14 @@ pub fn simulate(
                 });
                 let elapsed = started.elapsed().as_secs_f64();
                 replan_times.push(elapsed);
+                let iterations = result.as_ref().map_or(0, |p| p.iterations);
+                replan_iterations.push(iterations as f64);
+                let in_time = iterations <= sim.replan_iterations
+                    && sim.deadline.is_none_or(|d| elapsed <= d);
                 let (tf, outcome) = match result {
                     Ok(p) if p.status.is_converged() && p.dense_violation <= 1e-6 => {
                         let tf = p.tf;
-                        if elapsed <= sim.deadline {
+                        if in_time {
                             track = Track { plan: p, start: t };
                             replanned = true;
                             (Some(tf), ReplanOutcome::Applied)
@@ -478,7 +651,8 @@ pub fn simulate(
                 };
                 log.push(Replan {
                     t,
-                    solve_time_s: elapsed,
+                    iterations,
+                    solve_time_s: sim.deadline.map(|_| elapsed),
                     tf,
                     outcome,
                 });
@@ -526,7 +700,16 @@ pub fn simulate(
         });
         if k == steps_n {
             final_att = attitude_error_deg(q, m.qf);
-            final_rate = (0..3).map(|i| (w[i] - m.wf[i]).abs()).fold(0.0, f64::max);
+            // (a NaN-propagating max: a non-finite rate must not read as 0)
+            final_rate = (0..3)
+                .map(|i| (w[i] - m.wf[i]).abs())
+                .fold(0.0, |a: f64, b| {
+                    if a.is_nan() || b.is_nan() {
+                        f64::NAN
+                    } else {
+                        a.max(b)
+                    }
+                });
             break;
         }
         if sat {
@@ -541,6 +724,12 @@ pub fn simulate(
             t + dt,
             tol,
         )?;
+        if x.iter().any(|v| !v.is_finite()) {
+            return Err(SimulationError::NonFinite {
+                t: t + dt,
+                what: "attitude or body rate",
+            });
+        }
     }
     // settled: the error within 0.1 deg from some step to the end
     let settle_time_s = {
@@ -561,17 +750,23 @@ pub fn simulate(
             tf_planned,
             final_attitude_error_deg: final_att,
             final_rate_error: final_rate,
+            reached: final_att <= sim.attitude_tolerance_deg && final_rate <= sim.rate_tolerance,
             settle_time_s,
             replans: count(&|o| matches!(o, ReplanOutcome::Applied)),
             replans_missed: count(&|o| matches!(o, ReplanOutcome::Missed)),
             replans_failed: count(&|o| matches!(o, ReplanOutcome::Failed(_))),
-            replan_time_median_s: median(&replan_times),
-            replan_time_max_s: replan_times.iter().copied().reduce(f64::max),
+            replan_iterations_median: median(&replan_iterations),
+            replan_iterations_max: log.iter().map(|r| r.iterations).max(),
+            replan_time_median_s: sim.deadline.and(median(&replan_times)),
+            replan_time_max_s: sim
+                .deadline
+                .and(replan_times.iter().copied().reduce(f64::max)),
             saturated_time_s: saturated,
             max_command_jump: max_jump,
             max_command_ratio: max_ratio,
         },
         steps,
         replans: log,
+        replan_times_s: replan_times,
     })
 }
