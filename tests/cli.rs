@@ -929,3 +929,65 @@ fn a_dash_is_standard_output_and_figures_are_svg_files() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("--plot"));
     assert!(!png.exists());
 }
+
+/// A docking target whose rotation over the plan is beyond what is propagated is refused
+/// quickly, naming the key at fault (no runaway memory); a faster tumble than the chaser can
+/// follow in full mode ends with the exit-1 contract: a status, the best iterate, the JSON,
+/// and a note on what is out of reach.
+#[test]
+fn docking_beyond_reach_names_the_key_or_keeps_the_exit_1_contract() {
+    let example = std::fs::read_to_string("examples/docking.toml").unwrap();
+    let target_w0 = |v: &str| {
+        let (head, tail) = example.split_once("[target]").unwrap();
+        let line = tail.lines().find(|l| l.starts_with("w0 =")).unwrap();
+        format!(
+            "{head}[target]{}",
+            tail.replacen(line, &format!("w0 = {v}"), 1)
+        )
+    };
+    let spec = tmp("dock-reach.toml");
+    let json = tmp("dock-reach.json");
+    let run = |text: &str| {
+        std::fs::write(&spec, text).unwrap();
+        let _ = std::fs::remove_file(&json);
+        let started = std::time::Instant::now();
+        let out = idvd()
+            .args([
+                "solve",
+                spec.to_str().unwrap(),
+                "--json",
+                json.to_str().unwrap(),
+            ])
+            .output()
+            .unwrap();
+        (out, started.elapsed().as_secs_f64())
+    };
+    for (text, key) in [
+        (target_w0("[0.0, 0.0, 1000.0]"), "target.w0"),
+        (
+            example.replace(
+                "force_max = [0.1, 0.1, 0.1]",
+                "force_max = [1e-9, 1e-9, 1e-9]",
+            ),
+            "chaser.force_max",
+        ),
+    ] {
+        let (out, secs) = run(&text);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{key}: {err}");
+        assert!(err.contains(key), "{key}: {err}");
+        assert!(!json.exists());
+        assert!(secs < 10.0, "{key}: {secs} s");
+    }
+    let (out, _) = run(&target_w0("[0.0, 0.1, 0.05]"));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("best iterate") && err.contains("note: the target turns"),
+        "{err}"
+    );
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_ne!(s["status"], "Converged");
+    assert!(s["tf"].as_f64().unwrap().is_finite());
+}

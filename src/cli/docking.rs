@@ -16,6 +16,7 @@ use translation::docking::reference::{solve_reference, verify_reference, Referen
 use translation::docking::{
     default_plan, solve, Docking, DockingMode, DockingProblem, DockingSettings, MAX_ORDER,
 };
+use translation::TransferError;
 
 /// A docking spec.
 #[derive(Debug, Clone, PartialEq)]
@@ -58,6 +59,10 @@ const IDVD_KEYS: &[&str] = &[
     "effort_weight",
 ];
 const PS_KEYS: &[&str] = &["nodes", "collocation", "coarse_nodes", "max_iter"];
+/// A target span beyond this, s (ten times the first guess of `t_f` with the target at
+/// rest), puts a [`TransferError::TargetSpan`] on the chaser's force bound rather than on the
+/// target's rate.
+const MAX_PLAN_SPAN: f64 = 1e6;
 /// Largest port offset and start distance, m.
 const MAX_LENGTH: f64 = 1e6;
 
@@ -303,7 +308,26 @@ fn reference_settings(m: &Section) -> Result<ReferenceSettings, SpecError> {
 /// Solve a docking spec and check the result.
 pub fn run(spec: &DockingSpec, opts: &SolveOptions) -> Result<Outcome, CliError> {
     let s = &spec.settings;
-    let (sol, times) = timed(opts.repeat, || solve(&spec.docking, s)).map_err(failed)?;
+    let (sol, times) = timed(opts.repeat, || solve(&spec.docking, s)).map_err(|e| match e {
+        // the target's rotation over the plan is beyond what is propagated: the chaser's
+        // authority is at fault when the span alone, with the target at rest, is more than
+        // MAX_PLAN_SPAN s; otherwise the target's rate
+        e @ TransferError::TargetSpan { .. } => {
+            let at_rest = Docking {
+                target_w0: [0.0; 3],
+                ..spec.docking.clone()
+            };
+            let span = DockingProblem::new(&at_rest, s.order, 1.0)
+                .map_or(f64::INFINITY, |p| s.span_factor / p.hints().speed);
+            let key = if span > MAX_PLAN_SPAN {
+                "chaser.force_max"
+            } else {
+                "target.w0"
+            };
+            CliError::Spec(err(key, e))
+        }
+        e => failed(e),
+    })?;
     let p = &s.plan;
     if let Some(rs) = &spec.reference {
         let warm_time = median(&times);
@@ -422,4 +446,37 @@ pub fn run(spec: &DockingSpec, opts: &SolveOptions) -> Result<Outcome, CliError>
         },
         Rows::Docking(Box::new(sol)),
     ))
+}
+
+/// What a docking that did not converge may have been asked beyond reach, for the error
+/// message: the Clohessy-Wiltshire gravity gradient at the start distance against the force
+/// bound, and in full mode the target's angular momentum and revolutions, which the chaser
+/// must take up and then follow with a single quaternion curve.
+pub fn reach_note(spec: &DockingSpec, tf: f64) -> Option<String> {
+    let d = &spec.docking;
+    let norm = |v: [f64; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    let f_min = d.force_max.iter().copied().fold(f64::INFINITY, f64::min);
+    let mut notes = Vec::new();
+    // the radial CW term 3 n^2 x at the start distance, per unit mass
+    let gradient = 3.0 * d.mean_motion * d.mean_motion * norm(d.r0) * d.mass;
+    if gradient > f_min {
+        notes.push(format!(
+            "the gravity gradient of the orbit (3 n^2 |r0| m = {gradient:.3e} N) exceeds the smallest force bound ({f_min:.3e} N)"
+        ));
+    }
+    if matches!(d.mode, DockingMode::Full { .. }) && tf.is_finite() {
+        let turns = norm(d.target_w0) * tf / std::f64::consts::TAU;
+        let h = norm(d.chaser_body.apply(d.target_w0));
+        let t_min = (0..3)
+            .map(|i| d.torque_bounds.max[i].min(-d.torque_bounds.min[i]))
+            .fold(f64::INFINITY, f64::min);
+        if turns > 1.0 {
+            notes.push(format!(
+                "the target turns about {turns:.1} revolutions over the best iterate's t_f = {tf:.1} s, and matching its rate takes about {h:.3e} N m s of angular momentum ({:.1} s at the smallest torque bound): a full-mode attitude curve of order {} may not follow that tumble (mode = \"port\" matches the ports only)",
+                h / t_min,
+                spec.settings.order
+            ));
+        }
+    }
+    (!notes.is_empty()).then(|| notes.join("; "))
 }

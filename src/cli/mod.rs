@@ -289,6 +289,11 @@ fn solve_cmd(
                 s.tf,
                 short_list(&s.decision)
             );
+            if let Spec::Docking(d) = &spec {
+                if let Some(note) = docking::reach_note(d, s.tf) {
+                    eprintln!("note: {note}");
+                }
+            }
         }
         return Ok(1);
     }

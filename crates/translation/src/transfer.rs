@@ -65,6 +65,15 @@ pub enum TransferError {
     /// The planner failed.
     #[error(transparent)]
     Plan(#[from] solvers::idvd::PlanError),
+    /// A docking target would have to be propagated over more rotation than is supported
+    /// ([`crate::docking::MAX_TARGET_SEGMENTS`]): its rate, or the plan's duration, is too large.
+    #[error("the target would turn about {turns:.3e} revolutions over the {span:.3e} s it is propagated (10 times the first guess of t_f); at most about 1600 are supported")]
+    TargetSpan {
+        /// The propagated span, s.
+        span: f64,
+        /// Revolutions of the target over it (an upper bound).
+        turns: f64,
+    },
 }
 
 /// A point-mass transfer: vehicle, dynamics, end states and path constraint.

@@ -50,8 +50,13 @@ pub fn starts<M: FlatProblem>(
     paper[nb..].copy_from_slice(&p0);
     // scale the speed: a control grows like lambda^2 from rest; iterate for nonzero rates
     let mut scaled = paper.clone();
+    // (a scaled start the model cannot evaluate, e.g. beyond a span it is known on, stops
+    // the scaling at the last one it could; only the constant-speed start must evaluate)
+    control_ratio(model, layout, &paper)?;
     for _ in 0..6 {
-        let r = control_ratio(model, layout, &scaled)?;
+        let Ok(r) = control_ratio(model, layout, &scaled) else {
+            break;
+        };
         if !r.is_finite() || r <= 0.0 {
             break;
         }

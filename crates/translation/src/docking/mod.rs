@@ -29,7 +29,7 @@ mod target;
 pub use jacobian::DockingTangent;
 pub use model::{DockingCurves, DockingProblem, MAX_ORDER};
 pub use plan::{default_plan, solve, DockingCheck, DockingSettings, DockingSolution};
-pub use target::TumblingTarget;
+pub use target::{TumblingTarget, MAX_SEGMENTS as MAX_TARGET_SEGMENTS};
 
 use crate::transfer::{Dynamics, TransferError};
 use attitude::{Quat, RigidBody, TorqueBounds};

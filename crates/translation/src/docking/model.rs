@@ -79,7 +79,7 @@ impl DockingProblem {
             docking.target_q0,
             docking.target_w0,
             span,
-        );
+        )?;
         let mut p = Self {
             docking: docking.clone(),
             target,

@@ -8,11 +8,16 @@
 //! by Cauchy products, to any order, without a step-size control: each segment of length `h`
 //! holds [`ORDER`] coefficients, with `h |omega| <= 0.1` (a truncation below 1e-20 of the
 //! segment's terms), and the next segment starts from its end.
+use crate::transfer::TransferError;
 use attitude::{Quat, RigidBody};
 use flatness_core::Scalar;
 
 /// Taylor order of each segment.
 pub const ORDER: usize = 24;
+
+/// Most segments a target is propagated over (about 140 MB of coefficients; each segment
+/// covers at most 0.1 rad of the target's rotation, so about 1600 revolutions in all).
+pub const MAX_SEGMENTS: usize = 100_000;
 
 /// One segment: the Taylor coefficients of `[p (4, scalar last), omega (3)]` about `t0`.
 #[derive(Debug, Clone, PartialEq)]
@@ -80,8 +85,14 @@ fn inv_product(body: &RigidBody, a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
 
 impl TumblingTarget {
     /// Propagate the body from attitude `p0` (unit, scalar last) and body rate `w0` over
-    /// `[0, span]`.
-    pub fn new(body: &RigidBody, p0: Quat<f64>, w0: [f64; 3], span: f64) -> Self {
+    /// `[0, span]`; an error when that needs more than [`MAX_SEGMENTS`] segments (memory
+    /// grows with the span times the rate).
+    pub fn new(
+        body: &RigidBody,
+        p0: Quat<f64>,
+        w0: [f64; 3],
+        span: f64,
+    ) -> Result<Self, TransferError> {
         let wmax = (w0[0] * w0[0] + w0[1] * w0[1] + w0[2] * w0[2]).sqrt();
         // |omega| <= |I omega0| / I_min <= |omega0| I_max / I_min (the angular momentum is
         // conserved); a step of 0.1 over that keeps every segment's series well inside its
@@ -100,7 +111,14 @@ impl TumblingTarget {
         } else {
             span.max(1e-9)
         };
-        let n = (span / h).ceil().max(1.0) as usize;
+        let n = (span / h).ceil().max(1.0);
+        if !(n <= MAX_SEGMENTS as f64) {
+            return Err(TransferError::TargetSpan {
+                span,
+                turns: span * bound / std::f64::consts::TAU,
+            });
+        }
+        let n = n as usize;
         let mut x = [p0.x, p0.y, p0.z, p0.w, w0[0], w0[1], w0[2]];
         let mut segments = Vec::with_capacity(n);
         for s in 0..n {
@@ -122,12 +140,12 @@ impl TumblingTarget {
             });
             x = y;
         }
-        Self {
+        Ok(Self {
             body: *body,
             segments,
             h,
             span: n as f64 * h,
-        }
+        })
     }
 
     /// The propagated time span.
@@ -171,7 +189,7 @@ mod tests {
         let body = RigidBody::principal([1000.0, 2000.0, 1000.0]).unwrap();
         let p0 = Quat::unit([0.05, 0.0, 0.0, (1.0f64 - 0.0025).sqrt()], "p0").unwrap();
         let w0 = [0.0, 0.0349, 0.017453];
-        let t = TumblingTarget::new(&body, p0, w0, 600.0);
+        let t = TumblingTarget::new(&body, p0, w0, 600.0).unwrap();
         let mut x = p0.to_array().to_vec();
         x.extend(w0);
         let mut t_prev = 0.0;
@@ -215,5 +233,19 @@ mod tests {
         for i in 0..3 {
             assert!((w[i].eps - dx[4 + i]).abs() < 1e-12);
         }
+    }
+
+    /// A span times a rate beyond MAX_SEGMENTS is refused before anything is allocated.
+    #[test]
+    fn a_span_beyond_the_segment_budget_is_refused() {
+        let body = RigidBody::principal([1000.0, 2000.0, 1000.0]).unwrap();
+        let p0 = Quat::unit([0.0, 0.0, 0.0, 1.0], "p0").unwrap();
+        let started = std::time::Instant::now();
+        let e = TumblingTarget::new(&body, p0, [0.0, 0.0, 1000.0], 2000.0)
+            .err()
+            .unwrap();
+        assert!(matches!(e, TransferError::TargetSpan { .. }), "{e}");
+        assert!(started.elapsed().as_secs_f64() < 1.0);
+        assert!(TumblingTarget::new(&body, p0, [0.0, 0.0, 0.2], 2000.0).is_ok());
     }
 }
