@@ -65,17 +65,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             s.replans,
             s.replans_missed,
             s.replans_failed,
-            ms(s.replan_time_median_s),
-            ms(s.replan_time_max_s),
+            ms(idvd::attitude::closed_loop::median(&run.replan_times_s)),
+            ms(run.replan_times_s.iter().copied().reduce(f64::max)),
             s.max_command_jump,
             s.saturated_time_s,
         );
         if std::env::args().any(|a| a == "log") {
-            for r in &run.replans {
+            for (r, time) in run.replans.iter().zip(&run.replan_times_s) {
                 eprintln!(
-                    "  t {:.2}: {:.2} ms, t_f {:?}, {:?}",
+                    "  t {:.2}: {:.2} ms, {} iterations, t_f {:?}, {:?}",
                     r.t,
-                    1e3 * r.solve_time_s,
+                    1e3 * time,
+                    r.iterations,
                     r.tf,
                     r.outcome
                 );

@@ -6,7 +6,9 @@
 //! angle up to 180 deg, most of them large), principal or full symmetric inertias whose
 //! principal moments span a ratio of up to 10, asymmetric per-axis torque bounds, and in
 //! 30 % of them boundary rates at both ends that the bounds can reach and hold.
+use attitude::closed_loop::{simulate, ClosedLoopSettings, InertiaError};
 use attitude::slew::{solve, Feasibility, Maneuver, SlewSettings};
+use attitude::Quat;
 use attitude::{AttitudeError, RigidBody, TorqueBounds};
 use flatness_core::rng::SplitMix64;
 use serde::Serialize;
@@ -16,6 +18,7 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::time::Instant;
+use translation::docking::{Docking, DockingMode, DockingSettings};
 use translation::{Dynamics, KeepOut, Transfer, TransferError, TransferSettings};
 
 /// Fraction of the maneuvers with boundary rates.
@@ -155,6 +158,8 @@ pub struct CampaignOptions {
     pub threads: usize,
     /// Print a line per failure on stderr.
     pub verbose: bool,
+    /// Print the progress on stderr (at most every 10 s).
+    pub progress: bool,
 }
 
 /// The model a campaign plans.
@@ -165,6 +170,98 @@ pub enum CampaignModel {
     Attitude,
     /// Point-mass transfers ([`campaign_transfer`]).
     Translation,
+    /// Chasers docking with tumbling targets ([`campaign_docking`]).
+    Docking,
+    /// Slews flown in closed loop with model errors ([`campaign_simulation`]); a case
+    /// verifies when it reaches its target within the settings' tolerances.
+    Simulate,
+}
+
+/// Docking `index` of the campaign of `seed`: the literature case
+/// ([`Docking::literature`]) with a circular orbit of radius uniform in 6700-42164 km
+/// (LEO to GEO), chaser mass log-uniform in `[30, 300]` kg and principal moments in
+/// `[300, 3000]` kg m^2, force bounds in `[0.05, 0.5]` N and torque bounds in `[0.3, 3]`
+/// N m per axis, a start 5-30 m away in a uniform direction, uniform random attitudes of
+/// chaser and target, a target tumbling at a log-uniform 0.1-6 deg/s about a uniform axis
+/// with principal moments in `[300, 3000]`, full or port mode half the time each, and the
+/// 2 m keep-out sphere in 70 % of them.
+pub fn campaign_docking(seed: u64, index: u64) -> Result<Docking, TransferError> {
+    let mut r = SplitMix64::new(seed ^ index.wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    r.next_u64();
+    let lit = Docking::literature(DockingMode::Full {
+        q_dock: Quat::new(0.0, 0.0, 1.0, 0.0),
+    });
+    let a = r.range(6700e3, 42164e3);
+    let moments =
+        |r: &mut SplitMix64| -> [f64; 3] { std::array::from_fn(|_| r.range(300.0, 3000.0)) };
+    let body =
+        |m: [f64; 3]| RigidBody::principal(m).map_err(|e| TransferError::Invalid(e.to_string()));
+    let chaser = body(moments(&mut r))?;
+    let target = body(moments(&mut r))?;
+    let quat = |r: &mut SplitMix64| {
+        let q = random_quat(r);
+        Quat::new(q[0], q[1], q[2], q[3])
+    };
+    let dist = r.range(5.0, 30.0);
+    let r0 = random_direction(&mut r).map(|x| x * dist);
+    let rate = 10f64
+        .powf(r.range(0.1f64.log10(), 6.0f64.log10()))
+        .to_radians();
+    let target_w0 = random_direction(&mut r).map(|x| x * rate);
+    let q_dock = lit.mode.q_dock();
+    let d = Docking {
+        mean_motion: (3.986e14 / (a * a * a)).sqrt(),
+        mass: 10f64.powf(r.range(30f64.log10(), 300f64.log10())),
+        chaser_body: chaser,
+        force_max: std::array::from_fn(|_| r.range(0.05, 0.5)),
+        torque_bounds: {
+            let t: [f64; 3] = std::array::from_fn(|_| r.range(0.3, 3.0));
+            TorqueBounds::symmetric(t).map_err(|e| TransferError::Invalid(e.to_string()))?
+        },
+        r0,
+        q0: quat(&mut r),
+        target_body: target,
+        target_q0: quat(&mut r),
+        target_w0,
+        mode: if r.uniform() < 0.5 {
+            DockingMode::Full { q_dock }
+        } else {
+            DockingMode::Port { q_dock }
+        },
+        keep_out_radius: (r.uniform() < 0.7).then_some(2.0),
+        ..lit
+    };
+    d.validate()?;
+    Ok(d)
+}
+
+/// Closed-loop case `index` of the campaign of `seed`: a slew of [`campaign_maneuver`]
+/// flown with per-axis inertia errors uniform in `[-0.15, 0.15]`, a constant disturbance of
+/// up to 3 % of the smallest torque bound in a uniform direction, attitude noise up to
+/// 0.01 deg and rate noise up to 1e-4 rad/s, a plan margin uniform in `[0.85, 0.95]`, and
+/// replanning every 0.25 s in 70 % of them (none in the others).
+pub fn campaign_simulation(
+    seed: u64,
+    index: u64,
+) -> Result<(Maneuver, ClosedLoopSettings), AttitudeError> {
+    let m = campaign_maneuver(seed, index)?.maneuver;
+    let mut r = SplitMix64::new(seed ^ index.wrapping_mul(0xC2B2_AE3D_27D4_EB4F));
+    r.next_u64();
+    let authority = (0..3)
+        .map(|i| m.bounds.max[i].min(-m.bounds.min[i]))
+        .fold(f64::INFINITY, f64::min);
+    let dist = 0.03 * authority * r.uniform();
+    let sim = ClosedLoopSettings {
+        inertia_error: InertiaError::PerAxis(std::array::from_fn(|_| 0.15 * r.symmetric())),
+        disturbance_torque: random_direction(&mut r).map(|x| x * dist),
+        noise_attitude_deg: 0.01 * r.uniform(),
+        noise_rate: 1e-4 * r.uniform(),
+        seed: r.next_u64(),
+        plan_margin: r.range(0.85, 0.95),
+        replan_period: if r.uniform() < 0.7 { 0.25 } else { 0.0 },
+        ..ClosedLoopSettings::default()
+    };
+    Ok((m, sim))
 }
 
 /// A uniform random direction.
@@ -276,6 +373,8 @@ impl Percentiles {
 enum Case {
     Slew(Box<Maneuver>),
     Transfer(Box<Transfer>),
+    Docking(Box<Docking>),
+    Simulation(Box<(Maneuver, ClosedLoopSettings)>),
 }
 
 /// The outcome of one case (a maneuver with one configuration).
@@ -349,6 +448,27 @@ pub struct Report {
     pub failed_cases: Vec<FailedCase>,
     /// Wall-clock time of the campaign, seconds.
     pub wall_time_s: f64,
+    /// Peak resident memory of the process over the campaign, MB (an upper bound on every
+    /// case's; absent where the system does not report it).
+    pub max_resident_mb: Option<f64>,
+}
+
+/// Most resident memory a campaign may reach, MB: more fails it (a case whose memory runs
+/// away).
+pub const MAX_RESIDENT_MB: f64 = 2048.0;
+
+/// The process's peak resident memory, MB.
+pub fn peak_resident_mb() -> Option<f64> {
+    #[cfg(target_os = "linux")]
+    {
+        // SAFETY: getrusage writes into the zeroed struct it is given
+        let mut u: libc::rusage = unsafe { std::mem::zeroed() };
+        if unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut u) } == 0 {
+            // (ru_maxrss is in KiB on Linux)
+            return Some(u.ru_maxrss as f64 / 1024.0);
+        }
+    }
+    None
 }
 
 /// The name of an error's variant, for the failure kinds.
@@ -360,15 +480,21 @@ fn error_kind(e: &AttitudeError) -> String {
         .to_string()
 }
 
-/// Plan and check one slew.
-fn run_case(m: &Maneuver, c: &Config) -> (CaseOutcome, f64) {
-    let settings = SlewSettings {
+/// The slew planner's defaults with a configuration's order, points and feasibility, on
+/// one thread (the campaign runs cases in parallel).
+fn slew_settings(c: &Config) -> SlewSettings {
+    SlewSettings {
         order: c.order,
         points: c.points,
         feasibility: c.feasibility,
         threads: 1,
         ..SlewSettings::default()
-    };
+    }
+}
+
+/// Plan and check one slew.
+fn run_case(m: &Maneuver, c: &Config) -> (CaseOutcome, f64) {
+    let settings = slew_settings(c);
     let t = Instant::now();
     let r = catch_unwind(AssertUnwindSafe(|| solve(m, &settings)));
     let time = t.elapsed().as_secs_f64();
@@ -420,6 +546,83 @@ fn run_transfer(t: &Transfer, c: &Config) -> (CaseOutcome, f64) {
     (outcome, time)
 }
 
+/// Plan and check one docking (the case's order, points and feasibility; the rest default).
+fn run_docking(d: &Docking, c: &Config) -> (CaseOutcome, f64) {
+    let plan = translation::docking::default_plan();
+    let settings = DockingSettings {
+        order: c.order,
+        plan: PlanSettings {
+            points: c.points,
+            feasibility: c.feasibility,
+            threads: 1,
+            ..plan
+        },
+        ..DockingSettings::default()
+    };
+    let start = Instant::now();
+    let r = catch_unwind(AssertUnwindSafe(|| {
+        translation::docking::solve(d, &settings)
+    }));
+    let time = start.elapsed().as_secs_f64();
+    let outcome = match r {
+        Err(p) => CaseOutcome::Panic(panic_message(&p)),
+        Ok(Err(e)) => CaseOutcome::Failed("TransferError".into(), e.to_string()),
+        Ok(Ok(sol)) if !sol.status.is_converged() => CaseOutcome::Failed(
+            format!("{:?}", sol.status)
+                .split('(')
+                .next()
+                .unwrap_or("")
+                .to_string(),
+            format!("t_f {} after {} iterations", sol.tf, sol.iterations),
+        ),
+        Ok(Ok(sol)) => match catch_unwind(AssertUnwindSafe(|| sol.verify())) {
+            Err(p) => CaseOutcome::Panic(panic_message(&p)),
+            Ok(Err(e)) => CaseOutcome::Failed("VerifyError".into(), e.to_string()),
+            Ok(Ok(check)) if check.passed && sol.tf.is_finite() => CaseOutcome::Verified,
+            Ok(Ok(check)) => CaseOutcome::Failed("Unverified".into(), format!("{check:?}")),
+        },
+    };
+    (outcome, time)
+}
+
+/// Fly one closed-loop case (the case's order, points and feasibility): verified when it
+/// reaches its target; a reached run with a non-finite number is a wrong answer.
+fn run_simulation(m: &Maneuver, sim: &ClosedLoopSettings, c: &Config) -> (CaseOutcome, f64) {
+    let plan = slew_settings(c);
+    let start = Instant::now();
+    let r = catch_unwind(AssertUnwindSafe(|| simulate(m, &plan, sim)));
+    let time = start.elapsed().as_secs_f64();
+    let outcome = match r {
+        Err(p) => CaseOutcome::Panic(panic_message(&p)),
+        Ok(Err(e)) => CaseOutcome::Failed(
+            format!("{e:?}")
+                .split(['(', ' ', '{'])
+                .next()
+                .unwrap_or("Error")
+                .to_string(),
+            e.to_string(),
+        ),
+        Ok(Ok(run)) => {
+            let s = &run.summary;
+            let finite = s.final_attitude_error_deg.is_finite()
+                && s.final_rate_error.is_finite()
+                && s.tf_planned.is_finite();
+            match (s.reached, finite) {
+                (true, true) => CaseOutcome::Verified,
+                (true, false) => CaseOutcome::Failed("Unverified".into(), format!("{s:?}")),
+                (false, _) => CaseOutcome::Failed(
+                    "NotReached".into(),
+                    format!(
+                        "{} deg, {} rad/s off",
+                        s.final_attitude_error_deg, s.final_rate_error
+                    ),
+                ),
+            }
+        }
+    };
+    (outcome, time)
+}
+
 fn panic_message(p: &Box<dyn std::any::Any + Send>) -> String {
     p.downcast_ref::<&str>()
         .map(|s| s.to_string())
@@ -450,6 +653,8 @@ pub fn run(o: &CampaignOptions) -> Report {
     let results: Mutex<Vec<Option<(CaseOutcome, f64)>>> =
         Mutex::new(vec![None; o.count * configs.len()]);
     let next = AtomicUsize::new(0);
+    let done = AtomicUsize::new(0);
+    let last_report = Mutex::new(Instant::now());
     let work = || loop {
         let i = next.fetch_add(1, Ordering::Relaxed);
         if i >= o.count {
@@ -462,11 +667,19 @@ pub fn run(o: &CampaignOptions) -> Report {
             CampaignModel::Translation => campaign_transfer(o.seed, i as u64)
                 .map(|t| Case::Transfer(Box::new(t)))
                 .map_err(|e| e.to_string()),
+            CampaignModel::Docking => campaign_docking(o.seed, i as u64)
+                .map(|d| Case::Docking(Box::new(d)))
+                .map_err(|e| e.to_string()),
+            CampaignModel::Simulate => campaign_simulation(o.seed, i as u64)
+                .map(|c| Case::Simulation(Box::new(c)))
+                .map_err(|e| e.to_string()),
         };
         for (k, c) in configs.iter().enumerate() {
             let r = match &case {
                 Ok(Case::Slew(m)) => run_case(m, c),
                 Ok(Case::Transfer(t)) => run_transfer(t, c),
+                Ok(Case::Docking(d)) => run_docking(d, c),
+                Ok(Case::Simulation(b)) => run_simulation(&b.0, &b.1, c),
                 Err(e) => (CaseOutcome::Failed("Generator".into(), e.clone()), 0.0),
             };
             if o.verbose {
@@ -481,6 +694,19 @@ pub fn run(o: &CampaignOptions) -> Report {
             }
             if let Ok(mut v) = results.lock() {
                 v[i * configs.len() + k] = Some(r);
+            }
+        }
+        let finished = done.fetch_add(1, Ordering::Relaxed) + 1;
+        if o.progress {
+            if let Ok(mut last) = last_report.try_lock() {
+                if last.elapsed().as_secs_f64() >= 10.0 {
+                    *last = Instant::now();
+                    eprintln!(
+                        "campaign: {finished} of {} maneuvers in {:.0} s",
+                        o.count,
+                        start.elapsed().as_secs_f64()
+                    );
+                }
             }
         }
     };
@@ -562,6 +788,7 @@ pub fn run(o: &CampaignOptions) -> Report {
         configs: per,
         failed_cases,
         wall_time_s: start.elapsed().as_secs_f64(),
+        max_resident_mb: peak_resident_mb(),
     }
 }
 
@@ -593,12 +820,13 @@ pub fn table(r: &Report) -> String {
         ));
     }
     s.push_str(&format!(
-        "all: {} of {} converged and verified ({:.3} %), {} unverified successes, {} panics\n",
+        "all: {} of {} converged and verified ({:.3} %), {} unverified successes, {} panics; peak resident memory {}\n",
         r.verified,
         r.count,
         100.0 * r.verified_fraction,
         r.unverified,
-        r.panics
+        r.panics,
+        r.max_resident_mb.map_or("-".into(), |m| format!("{m:.0} MB"))
     ));
     s
 }
@@ -737,6 +965,7 @@ mod tests {
             points: 25,
             threads: 2,
             verbose: false,
+            progress: false,
         });
         assert_eq!((r.count, r.panics, r.unverified), (3, 0, 0));
     }
@@ -752,6 +981,7 @@ mod tests {
             points: 25,
             threads: 2,
             verbose: false,
+            progress: false,
         });
         assert_eq!((r.maneuvers, r.count, r.configs.len()), (3, 6, 2));
         assert_eq!(

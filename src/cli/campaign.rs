@@ -1,7 +1,7 @@
 //! `idvd campaign`: the robustness campaign of [`crate::campaign`] from the command line.
 use super::output::Outputs;
 use super::CliError;
-use crate::campaign::{run, table, CampaignOptions};
+use crate::campaign::{run, table, CampaignOptions, MAX_RESIDENT_MB};
 use std::io::Write;
 use std::path::Path;
 
@@ -24,6 +24,10 @@ pub fn command(
             "error: {} panics and {} converged cases that failed their check",
             r.panics, r.unverified
         );
+        return Ok(1);
+    }
+    if let Some(mb) = r.max_resident_mb.filter(|&mb| mb > MAX_RESIDENT_MB) {
+        eprintln!("error: peak resident memory {mb:.0} MB, above {MAX_RESIDENT_MB} MB");
         return Ok(1);
     }
     if r.verified_fraction < min_verified {

@@ -147,8 +147,9 @@ enum Command {
     },
     /// Plan and verify random maneuvers; report what converged and verified.
     Campaign {
-        /// What to plan: attitude (slews) or translation (point-mass transfers).
-        #[arg(long, default_value = "attitude", value_parser = ["attitude", "translation"])]
+        /// What to plan: attitude (slews), translation (point-mass transfers), docking
+        /// (chasers and tumbling targets) or simulate (slews flown in closed loop).
+        #[arg(long, default_value = "attitude", value_parser = ["attitude", "translation", "docking", "simulate"])]
         model: String,
         /// Number of random maneuvers.
         #[arg(long, default_value_t = 200, value_parser = clap::value_parser!(u64).range(1..=10_000_000))]
@@ -169,7 +170,7 @@ enum Command {
         #[arg(long, default_value_t = 0)]
         threads: usize,
         /// Exit 1 when fewer than this fraction of the cases converge and verify.
-        #[arg(long, default_value_t = 0.0)]
+        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
         min_verified: f64,
         /// Write the report as JSON.
         #[arg(long)]
@@ -390,10 +391,11 @@ where
                 )));
             }
             let o = crate::campaign::CampaignOptions {
-                model: if model == "translation" {
-                    crate::campaign::CampaignModel::Translation
-                } else {
-                    crate::campaign::CampaignModel::Attitude
+                model: match model.as_str() {
+                    "translation" => crate::campaign::CampaignModel::Translation,
+                    "docking" => crate::campaign::CampaignModel::Docking,
+                    "simulate" => crate::campaign::CampaignModel::Simulate,
+                    _ => crate::campaign::CampaignModel::Attitude,
                 },
                 count: count as usize,
                 seed,
@@ -402,6 +404,7 @@ where
                 points: points as usize,
                 threads,
                 verbose,
+                progress: true,
             };
             campaign::command(&o, json.as_deref(), min_verified)
         })(),

@@ -112,7 +112,7 @@ impl TumblingTarget {
             span.max(1e-9)
         };
         let n = (span / h).ceil().max(1.0);
-        if !(n <= MAX_SEGMENTS as f64) {
+        if n.is_nan() || n > MAX_SEGMENTS as f64 {
             return Err(TransferError::TargetSpan {
                 span,
                 turns: span * bound / std::f64::consts::TAU,
