@@ -317,6 +317,12 @@ fn translation_specs_solve_and_report_forces() {
         ("mean_motion = 0.0010618", "", "dynamics.mean_motion"),
         ("radius = 2.0", "radius = 20.0", "boundary.r0"),
         ("r0 = [0.0, -10.0, 0.0]", "r0 = [0.0, -10.0]", "boundary.r0"),
+        // end states 1e-12 m apart: too short a transfer is about them, not the force
+        (
+            "rf = [0.0, 10.0, 0.0]",
+            "rf = [0.0, -9.999999999999, 0.0]",
+            "boundary.rf",
+        ),
         ("order = 7", "order = 7\nnodes = 20", "method.nodes"),
         ("[keep_out]", "[keep_out]\nheight = 1", "keep_out.height"),
     ] {
@@ -458,6 +464,18 @@ fn a_docking_spec_docks_and_reports_the_ports() {
             "chaser.r0",
         ),
         ("mode = \"full\"", "mode = \"both\"", "docking.mode"),
+        // the identity q_dock with both ports on +y and no keep-out sphere: centre on centre
+        (
+            "q_dock = [0.0, 0.0, 1.0, 0.0]        # chaser body relative to target body at docking\nkeep_out_radius = 2.0",
+            "q_dock = [0.0, 0.0, 0.0, 1.0]",
+            "docking.q_dock",
+        ),
+        // port mode: no docked geometry puts the chaser's centre outside 2.5 m
+        (
+            "mode = \"full\"                        # or \"port\": ports and their velocities only\nq_dock = [0.0, 0.0, 1.0, 0.0]        # chaser body relative to target body at docking\nkeep_out_radius = 2.0",
+            "mode = \"port\"\nq_dock = [0.0, 0.0, 1.0, 0.0]\nkeep_out_radius = 2.5",
+            "docking.keep_out_radius",
+        ),
         (
             "q_dock = [0.0, 0.0, 1.0, 0.0]",
             "q_dock = [0.0, 0.0, 2.0, 0.0]",

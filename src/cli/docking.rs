@@ -219,7 +219,20 @@ pub fn docking_spec(top: &Section) -> Result<DockingSpec, SpecError> {
         keep_out_radius,
         frame_rotation,
     };
-    docking.validate().map_err(|e| err("docking", e))?;
+    // the key each geometric check of Docking::validate is about
+    docking.validate().map_err(|e| {
+        let m = e.to_string();
+        let key = if m.starts_with("r0 ") {
+            "chaser.r0"
+        } else if m.starts_with("q_dock docks") {
+            "docking.q_dock"
+        } else if m.starts_with("keep-out radius") || m.starts_with("docked,") {
+            "docking.keep_out_radius"
+        } else {
+            "docking"
+        };
+        err(key, e)
+    })?;
     let keys: Vec<&str> = ["name"]
         .iter()
         .chain(IDVD_KEYS)

@@ -801,8 +801,13 @@ fn translation_spec(top: &Section) -> Result<TranslationSpec, SpecError> {
     let dist = speed([rf[0] - r0[0], rf[1] - r0[1], rf[2] - r0[2]]);
     let t = 2.0 * (dist / a).sqrt() + (speed(v0) + speed(vf)) / a;
     if !(TIME_SCALE.0..=TIME_SCALE.1).contains(&t) {
+        // too short a transfer is about its end states (the force bounds are range-checked)
         return Err(err(
-            "vehicle.force_max",
+            if t < TIME_SCALE.0 {
+                "boundary.rf"
+            } else {
+                "vehicle.force_max"
+            },
             format!(
                 "with these bounds, mass and end states the transfer takes about {} s; {}..{} s is supported (check the units)",
                 short(t),

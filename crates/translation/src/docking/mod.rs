@@ -141,8 +141,27 @@ impl Docking {
         }
     }
 
-    /// Validate: positive mass and bounds, finite states, unit quaternions, the chaser
-    /// outside the keep-out sphere at the start and at its docked position.
+    /// Full mode: the distance between the centres when docked, `|rho_t - R(q_dock) rho_c|`
+    /// (fixed by the docking rotation); `None` in port mode, where it varies.
+    pub fn docked_centre_distance(&self) -> Option<f64> {
+        match self.mode {
+            DockingMode::Full { q_dock } => {
+                let rc = q_dock.rotate(self.chaser_port);
+                Some(
+                    (0..3)
+                        .map(|i| (self.target_port[i] - rc[i]).powi(2))
+                        .sum::<f64>()
+                        .sqrt(),
+                )
+            }
+            DockingMode::Port { .. } => None,
+        }
+    }
+
+    /// Validate: positive mass and bounds, finite states, unit quaternions, a start and (full
+    /// mode) a docked position apart from the target's centre, the chaser outside the
+    /// keep-out sphere at the start and at its docked position, and (port mode) a keep-out
+    /// radius some docked geometry is outside of.
     pub fn validate(&self) -> Result<(), TransferError> {
         let bad = |m: String| Err(TransferError::Invalid(m));
         if !(self.mass.is_finite() && self.mass > 0.0) {
@@ -184,28 +203,45 @@ impl Docking {
                 return bad(format!("{name} must be a unit quaternion, got {q:?}"));
             }
         }
+        let norm = |v: [f64; 3]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        // (lengths below this fraction of the ports' reach count as coincident centres)
+        let coincident = 1e-3 * (norm(self.chaser_port) + norm(self.target_port)).max(1e-3);
+        if norm(self.r0) < coincident {
+            return bad(format!(
+                "r0 = {:?} starts the chaser at the target's centre",
+                self.r0
+            ));
+        }
+        if let Some(d) = self.docked_centre_distance() {
+            if d < coincident {
+                return bad(format!(
+                    "q_dock docks the chaser's centre {d:.3e} m from the target's: the bodies would coincide (ports facing each other need q_dock to turn one port onto the other's opposite direction)"
+                ));
+            }
+        }
         if let Some(r) = self.keep_out_radius {
             if !(r.is_finite() && r > 0.0) {
                 return bad(format!("keep-out radius must be positive, got {r}"));
             }
-            let d0 = (self.r0.iter().map(|x| x * x).sum::<f64>()).sqrt();
+            let d0 = norm(self.r0);
             if d0 <= r {
                 return bad(format!(
                     "r0 lies inside the keep-out sphere ({d0} m from the target, radius {r})"
                 ));
             }
-            if let DockingMode::Full { q_dock } = self.mode {
-                // docked: the centre at R(p) (rho_t - R(q_dock) rho_c), at a fixed distance
-                let rc = q_dock.rotate(self.chaser_port);
-                let d: f64 = (0..3)
-                    .map(|i| (self.target_port[i] - rc[i]).powi(2))
-                    .sum::<f64>()
-                    .sqrt();
+            if let Some(d) = self.docked_centre_distance() {
                 if d <= r {
                     return bad(format!(
                         "docked, the chaser's centre lies {d} m from the target's, inside the keep-out radius {r}"
                     ));
                 }
+            }
+            // port mode: docked, the chaser's centre is at most |rho_t| + |rho_c| away
+            let reach = norm(self.chaser_port) + norm(self.target_port);
+            if r >= reach {
+                return bad(format!(
+                    "keep-out radius {r} m: docked, the chaser's centre lies at most |port| + |target port| = {reach} m from the target's, so no docked geometry is outside the sphere"
+                ));
             }
         }
         Ok(())
