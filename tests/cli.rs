@@ -317,6 +317,12 @@ fn translation_specs_solve_and_report_forces() {
         ("mean_motion = 0.0010618", "", "dynamics.mean_motion"),
         ("radius = 2.0", "radius = 20.0", "boundary.r0"),
         ("r0 = [0.0, -10.0, 0.0]", "r0 = [0.0, -10.0]", "boundary.r0"),
+        // a pinned start acceleration ten times what the force bound gives
+        (
+            "r0 = [0.0, -10.0, 0.0]         # m",
+            "r0 = [0.0, -10.0, 0.0]\na0 = [0.0, 0.01, 0.0]",
+            "boundary.a0",
+        ),
         // end states 1e-12 m apart: too short a transfer is about them, not the force
         (
             "rf = [0.0, 10.0, 0.0]",

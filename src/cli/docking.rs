@@ -483,7 +483,8 @@ pub fn reach_note(spec: &DockingSpec, tf: f64) -> Option<String> {
         let t_min = (0..3)
             .map(|i| d.torque_bounds.max[i].min(-d.torque_bounds.min[i]))
             .fold(f64::INFINITY, f64::min);
-        if turns > 1.0 {
+        // (the literature case turns about 1.2 revolutions and plans; 3 is well beyond)
+        if turns > 3.0 {
             notes.push(format!(
                 "the target turns about {turns:.1} revolutions over the best iterate's t_f = {tf:.1} s, and matching its rate takes about {h:.3e} N m s of angular momentum ({:.1} s at the smallest torque bound): a full-mode attitude curve of order {} may not follow that tumble (mode = \"port\" matches the ports only)",
                 h / t_min,

@@ -870,6 +870,25 @@ fn translation_spec(top: &Section) -> Result<TranslationSpec, SpecError> {
                     "order 3 matches position and velocity only: a pinned acceleration needs order 5 or more",
                 ));
             }
+            // a pinned acceleration fixes the boundary force, F = m (a - drift(r, v)): it
+            // must be within the bounds, or no plan can exist
+            let (r, v) = if at_end { (rf, vf) } else { (r0, v0) };
+            let drift = transfer
+                .dynamics
+                .drift(&nalgebra::Vector3::from(r), &nalgebra::Vector3::from(v));
+            let f: [f64; 3] = std::array::from_fn(|i| transfer.mass * (a[i] - drift[i]));
+            let norm = f.iter().map(|x| x * x).sum::<f64>().sqrt();
+            if (0..3).any(|i| f[i].abs() > transfer.force_max[i])
+                || transfer.force_norm_max.is_some_and(|m| norm > m)
+            {
+                return Err(err(
+                    &b.key(key),
+                    format!(
+                        "this acceleration needs the force {} N, outside the force bounds",
+                        short_list(&f)
+                    ),
+                ));
+            }
             for (i, ai) in a.iter().enumerate() {
                 plan.pins.push((problem.boundary_index(at_end, 2, i), *ai));
             }
