@@ -179,12 +179,12 @@ pub enum CampaignModel {
 
 /// Docking `index` of the campaign of `seed`: the literature case
 /// ([`Docking::literature`]) with a circular orbit of radius uniform in 6700-42164 km
-/// (LEO to GEO), chaser mass log-uniform in `[30, 300]` kg and principal moments in
-/// `[300, 3000]` kg m^2, force bounds in `[0.05, 0.5]` N and torque bounds in `[0.3, 3]`
-/// N m per axis, a start 5-30 m away in a uniform direction, uniform random attitudes of
-/// chaser and target, a target tumbling at a log-uniform 0.1-6 deg/s about a uniform axis
-/// with principal moments in `[300, 3000]`, full or port mode half the time each, and the
-/// 2 m keep-out sphere in 70 % of them.
+/// (LEO to GEO), chaser mass log-uniform in `[30, 300]` kg, force bounds in `[0.05, 0.5]` N
+/// and torque bounds in `[0.3, 3]` N m per axis, a start 5-30 m away in a uniform
+/// direction, uniform random attitudes of chaser and target, a target tumbling at a
+/// log-uniform 0.1-6 deg/s about a uniform axis, principal moments of both in
+/// `[300, 3000]` kg m^2 (redrawn until they obey the triangle inequality), full or port mode
+/// half the time each, and the 2 m keep-out sphere in 70 % of them.
 pub fn campaign_docking(seed: u64, index: u64) -> Result<Docking, TransferError> {
     let mut r = SplitMix64::new(seed ^ index.wrapping_mul(0x9E37_79B9_7F4A_7C15));
     r.next_u64();
@@ -192,8 +192,15 @@ pub fn campaign_docking(seed: u64, index: u64) -> Result<Docking, TransferError>
         q_dock: Quat::new(0.0, 0.0, 1.0, 0.0),
     });
     let a = r.range(6700e3, 42164e3);
-    let moments =
-        |r: &mut SplitMix64| -> [f64; 3] { std::array::from_fn(|_| r.range(300.0, 3000.0)) };
+    // (redrawn until they obey the triangle inequality, as a rigid body's do)
+    let moments = |r: &mut SplitMix64| -> [f64; 3] {
+        loop {
+            let m: [f64; 3] = std::array::from_fn(|_| r.range(300.0, 3000.0));
+            if m.iter().all(|&x| x <= m.iter().sum::<f64>() - x) {
+                return m;
+            }
+        }
+    };
     let body =
         |m: [f64; 3]| RigidBody::principal(m).map_err(|e| TransferError::Invalid(e.to_string()));
     let chaser = body(moments(&mut r))?;

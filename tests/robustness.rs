@@ -356,6 +356,11 @@ fn messages_name_the_key_in_short_form() {
             &["3x3 matrix", "principal values"],
         ),
         (
+            BASE.replace("inertia = [1.0, 2.0, 3.0]", "inertia = [1.0, 1.0, 5.0]"),
+            "body.inertia",
+            &["triangle inequality"],
+        ),
+        (
             BASE.replace("inertia = [1.0, 2.0, 3.0]", "inertia = \"big\""),
             "body.inertia",
             &["principal values", "string"],

@@ -298,6 +298,18 @@ pub(super) fn inertia(s: &Section) -> Result<RigidBody, SpecError> {
         .iter()
         .fold((f64::INFINITY, 0.0f64), |(a, b), &x| (a.min(x), b.max(x)));
     in_range(&ik, "principal moments", lo, hi)?;
+    // a rigid body's principal moments obey the triangle inequality, I_k <= I_i + I_j (each
+    // is the integral of the squared distance to its axis; equality is a flat body)
+    let sum: f64 = eig.iter().sum();
+    if hi > (sum - hi) * (1.0 + 1e-9) {
+        return Err(err(
+            &ik,
+            format!(
+                "principal moments {} break the triangle inequality (the largest exceeds the sum of the others): no rigid body has them",
+                short_list(&eig)
+            ),
+        ));
+    }
     Ok(body)
 }
 
