@@ -5,6 +5,13 @@ fn idvd() -> Command {
     Command::new(env!("CARGO_BIN_EXE_idvd"))
 }
 
+/// The command exited 2 and its message names `what`.
+fn assert_refused(out: &std::process::Output, what: &str) {
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains(what), "{what}: {err}");
+}
+
 fn tmp(name: &str) -> std::path::PathBuf {
     let d = std::env::temp_dir().join(format!("idvd-cli-{}", std::process::id()));
     std::fs::create_dir_all(&d).unwrap();
@@ -724,8 +731,7 @@ fn reproduce_figures_draws_one_figure_per_table() {
         .arg(&missing)
         .output()
         .unwrap();
-    assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("--figures"));
+    assert_refused(&out, "--figures");
     assert!(!missing.exists());
 }
 
@@ -949,8 +955,7 @@ fn a_dash_is_standard_output_and_figures_are_svg_files() {
         ])
         .output()
         .unwrap();
-    assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("--plot"));
+    assert_refused(&out, "--plot");
     assert!(!png.exists());
 }
 
