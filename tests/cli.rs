@@ -323,6 +323,7 @@ fn translation_specs_solve_and_report_forces() {
         ("kind = \"cw\"", "kind = \"kepler\"", "dynamics.kind"),
         ("mean_motion = 0.0010618", "", "dynamics.mean_motion"),
         ("radius = 2.0", "radius = 20.0", "boundary.r0"),
+        ("radius = 2.0", "radius = 1e-9", "keep_out.radius"),
         ("r0 = [0.0, -10.0, 0.0]", "r0 = [0.0, -10.0]", "boundary.r0"),
         // a pinned start acceleration ten times what the force bound gives
         (

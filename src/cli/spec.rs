@@ -773,6 +773,20 @@ fn translation_spec(top: &Section) -> Result<TranslationSpec, SpecError> {
                     format!("must be positive, got {}", short(radius)),
                 ));
             }
+            // (a sphere this much smaller than the transfer is below what the slacks resolve:
+            // its squared radius is lost in the squared distances' round-off)
+            let length = (0..3).map(|i| (rf[i] - r0[i]).powi(2)).sum::<f64>().sqrt();
+            if radius < MIN_KEEP_OUT_RATIO * length {
+                return Err(err(
+                    &k.key("radius"),
+                    format!(
+                        "{} m is below {} of the transfer's length ({} m): too small to plan around; leave the sphere out",
+                        short(radius),
+                        short(MIN_KEEP_OUT_RATIO),
+                        short(length)
+                    ),
+                ));
+            }
             for (name, r) in [("r0", r0), ("rf", rf)] {
                 let dist = ((r[0] - center[0]).powi(2)
                     + (r[1] - center[1]).powi(2)
@@ -918,6 +932,9 @@ fn translation_spec(top: &Section) -> Result<TranslationSpec, SpecError> {
 
 /// Highest order of the translation's curves (the planner's 48 free variables).
 pub const TRANSLATION_MAX_ORDER: usize = MAX_ORDER;
+
+/// Smallest keep-out radius of a transfer, relative to the distance from `r0` to `rf`.
+pub const MIN_KEEP_OUT_RATIO: f64 = 1e-6;
 
 const DEFAULT_COARSE: usize = 25;
 
