@@ -134,7 +134,7 @@ fn monte_carlo(
         times.extend(a.replan_times_s.iter().copied());
     }
     println!(
-        "{n} seeds: final attitude error at t_f + {} s (deg)",
+        "{n} seeds: final attitude error {} s after the last plan's end (deg)",
         sim.hold
     );
     println!("| replanning | median | 95th percentile | max |");

@@ -620,8 +620,15 @@ fn run_simulation(m: &Maneuver, sim: &ClosedLoopSettings, c: &Config) -> (CaseOu
                 (false, _) => CaseOutcome::Failed(
                     "NotReached".into(),
                     format!(
-                        "{} deg, {} rad/s off",
-                        s.final_attitude_error_deg, s.final_rate_error
+                        "{} deg, {} rad/s off; replan period {} s: {} replans applied, {} over budget, {} failed; saturated {:.2} of {:.2} s",
+                        s.final_attitude_error_deg,
+                        s.final_rate_error,
+                        sim.replan_period,
+                        s.replans,
+                        s.replans_missed,
+                        s.replans_failed,
+                        s.saturated_time_s,
+                        s.tf_planned
                     ),
                 ),
             }
@@ -1035,5 +1042,46 @@ mod tests {
         // the planner is deterministic: a variant never misses against itself
         let same = compare_settings(&m, &[with(4), with(4)]);
         assert_eq!((same.misses, same.worst), (vec![0, 0], vec![0.0, 0.0]));
+    }
+
+    /// Two closed-loop cases that used to end far off without any model error: a
+    /// track-to-track slew whose target moves on at its final rate after the plan's end, and
+    /// a near-180 deg slew whose replans end later than the first plan (the run follows the
+    /// last plan to its end).
+    #[test]
+    fn closed_loop_cases_reach_their_targets_without_model_errors() {
+        let plan = SlewSettings {
+            order: 5,
+            points: 25,
+            ..SlewSettings::default()
+        };
+        let exact = |sim: ClosedLoopSettings| ClosedLoopSettings {
+            inertia_error: InertiaError::PerAxis([0.0; 3]),
+            disturbance_torque: [0.0; 3],
+            noise_attitude_deg: 0.0,
+            noise_rate: 0.0,
+            ..sim
+        };
+        let (m, sim) = campaign_simulation(1, 8).unwrap();
+        assert!(m.wf != [0.0; 3]);
+        let r = simulate(
+            &m,
+            &plan,
+            &ClosedLoopSettings {
+                replan_period: 0.0,
+                ..exact(sim)
+            },
+        )
+        .unwrap();
+        assert!(r.summary.reached, "{:?}", r.summary);
+        let (m, sim) = campaign_simulation(1, 31).unwrap();
+        let r = simulate(&m, &plan, &exact(sim)).unwrap();
+        assert!(r.summary.reached, "{:?}", r.summary);
+        // (its replans end later than the first plan: the run follows the last one)
+        assert!(
+            r.summary.end_time_s > r.summary.tf_planned + 0.5 + 1.0,
+            "{:?}",
+            r.summary
+        );
     }
 }

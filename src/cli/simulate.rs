@@ -205,8 +205,9 @@ pub fn command(
         let times = &run.replan_times_s;
         let _ = writeln!(
             report,
-            "closed loop: planned t_f = {:.4} s; at t_f + {} s the attitude is {:.4} deg and the rate {:.2e} rad/s off; {} replans ({} over their budget, {} failed), median {}, max {}; command jump at a replan {:.2e} of the bound; saturated {:.2} s",
+            "closed loop: planned t_f = {:.4} s; at the end of the run ({:.2} s, {} s after the last plan's end) the attitude is {:.4} deg and the rate {:.2e} rad/s off; {} replans ({} over their budget, {} failed), median {}, max {}; command jump at a replan {:.2e} of the bound; saturated {:.2} s",
             s.tf_planned,
+            s.end_time_s,
             sim.hold,
             s.final_attitude_error_deg,
             s.final_rate_error,
@@ -222,7 +223,7 @@ pub fn command(
     let s = &run.summary;
     if !s.reached {
         eprintln!(
-            "error: the target was not reached: at t_f + hold the attitude is {} deg off (tolerance {} deg) and the rate {} rad/s (tolerance {} rad/s)",
+            "error: the target was not reached: at the end of the run the attitude is {} deg off (tolerance {} deg) and the rate {} rad/s (tolerance {} rad/s)",
             s.final_attitude_error_deg,
             sim.attitude_tolerance_deg,
             s.final_rate_error,

@@ -28,7 +28,11 @@
 //! runs: a replan takes effect at the instant of its measurement. When the current plan has
 //! less than `final_phase` left, replanning stops and the feedback finishes the slew.
 //!
-//! The run reaches its target when, at `t_f + hold`, the attitude is within
+//! The run ends `hold` after the current plan's end (replans may move it; never before the
+//! first plan's `t_f + hold`, at most [`END_FACTOR`] times that `t_f` plus the hold). A
+//! replan that ends later than the current plan by more than [`SLOWER_TOL`] of the first
+//! plan's `t_f` has found a slower branch and is discarded. The run reaches its target when, at its
+//! end, the attitude is within
 //! `attitude_tolerance_deg` and every body rate within `rate_tolerance` of the target
 //! ([`ClosedLoopSummary::reached`]). A state that stops being finite ends the run with
 //! [`SimulationError::NonFinite`].
@@ -92,6 +96,14 @@ pub const MAX_NOISE_RATE: f64 = 10.0;
 
 /// Largest damping ratio of the feedback.
 pub const MAX_DAMPING: f64 = 10.0;
+
+/// A replan may end later than the current plan by this fraction of the first plan's `t_f`
+/// (model errors lengthen the way); a later one is discarded as slower.
+pub const SLOWER_TOL: f64 = 0.25;
+
+/// The run ends `hold` after the current plan's end, and at most this many times the first
+/// plan's `t_f` plus the hold.
+pub const END_FACTOR: f64 = 2.0;
 
 /// Why a simulation could not run.
 #[derive(Debug, thiserror::Error)]
@@ -221,8 +233,10 @@ pub struct Step {
 pub struct ClosedLoopSummary {
     /// `t_f` of the first plan, s.
     pub tf_planned: f64,
-    /// Attitude error against the target at `tf_planned + hold` (the first control instant
-    /// at or after it), degrees.
+    /// Attitude error against the target at the end of the run, `end_time_s` (the first
+    /// control instant `hold` after the current plan's end, and not before `tf_planned +
+    /// hold`), degrees; for a maneuver that ends moving, against its final state
+    /// carried on at the final rate from the last plan's end ([`Track::final_attitude_at`]).
     pub final_attitude_error_deg: f64,
     /// Largest body-rate error against the target there, rad/s.
     pub final_rate_error: f64,
@@ -237,6 +251,10 @@ pub struct ClosedLoopSummary {
     pub replans_missed: usize,
     /// Replans discarded for not converging.
     pub replans_failed: usize,
+    /// Replans discarded for ending later than the current plan ([`SLOWER_TOL`]).
+    pub replans_slower: usize,
+    /// When the run ended and the final errors were taken, s.
+    pub end_time_s: f64,
     /// Median SQP iterations of the replans (absent without replans).
     pub replan_iterations_median: Option<f64>,
     /// Most SQP iterations of a replan.
@@ -264,6 +282,9 @@ pub enum ReplanOutcome {
     Applied,
     /// Converged beyond its compute budget (or after the wall-clock deadline): discarded.
     Missed,
+    /// Converged in time, but to a plan that ends later than the current one by more than
+    /// [`SLOWER_TOL`] of the first plan's `t_f`: discarded.
+    Slower,
     /// Did not converge (the status or error): discarded.
     Failed(String),
 }
@@ -521,7 +542,8 @@ pub fn simulate(
         return Err(SimulationError::NotConverged(format!("{:?}", first.status)));
     }
     let tf_planned = first.tf;
-    let span = (tf_planned + sim.hold) / sim.control_period;
+    // (the run may last until a replanned end, at most END_FACTOR t_f, plus the hold)
+    let span = (END_FACTOR * tf_planned + sim.hold) / sim.control_period;
     if span > MAX_STEPS {
         return Err(SimulationError::Invalid {
             key: if sim.hold > tf_planned {
@@ -530,8 +552,8 @@ pub fn simulate(
                 "control_period"
             },
             message: format!(
-                "t_f + hold = {} s is {span:.3e} control periods, at most {MAX_STEPS:e}",
-                tf_planned + sim.hold
+                "{END_FACTOR} t_f + hold = {} s is {span:.3e} control periods, at most {MAX_STEPS:e}",
+                END_FACTOR * tf_planned + sim.hold
             ),
         });
     }
@@ -549,8 +571,13 @@ pub fn simulate(
         start: 0.0,
     };
     let dt = sim.control_period;
-    let t_end = tf_planned + sim.hold;
-    let steps_n = (t_end / dt).ceil() as usize;
+    // the last control step: `hold` after the current plan's end (never before the first
+    // plan's), at most END_FACTOR times the first t_f plus the hold
+    let last_step = |track: &Track| {
+        let end = (track.end().max(tf_planned) + sim.hold).min(END_FACTOR * tf_planned + sim.hold);
+        (end / dt).ceil() as usize
+    };
+    let steps_n = last_step(&track);
     let (kp, kd) = (
         sim.bandwidth * sim.bandwidth,
         2.0 * sim.damping * sim.bandwidth,
@@ -578,7 +605,7 @@ pub fn simulate(
         max_steps: 1_000_000,
     };
     let (mut final_att, mut final_rate) = (f64::NAN, f64::NAN);
-    for k in 0..=steps_n {
+    for k in 0.. {
         let t = k as f64 * dt;
         let q = Quat::new(x[0], x[1], x[2], x[3]);
         let q = q * (1.0 / q.norm_sq().sqrt());
@@ -638,7 +665,13 @@ pub fn simulate(
                 let (tf, outcome) = match result {
                     Ok(p) if p.status.is_converged() && p.dense_violation <= 1e-6 => {
                         let tf = p.tf;
-                        if in_time {
+                        // a replan that ends later than the current plan by more than
+                        // SLOWER_TOL of the first plan's t_f has found a slower branch (on a
+                        // near-180 deg slew, the other way round): the current plan goes on
+                        let slower = t + tf > track.end() + SLOWER_TOL * tf_planned;
+                        if in_time && slower {
+                            (Some(tf), ReplanOutcome::Slower)
+                        } else if in_time {
                             track = Track { plan: p, start: t };
                             replanned = true;
                             (Some(tf), ReplanOutcome::Applied)
@@ -698,8 +731,8 @@ pub fn simulate(
             feed_forward: ff,
             replan: replanned,
         });
-        if k == steps_n {
-            final_att = attitude_error_deg(q, m.qf);
+        if k >= last_step(&track) {
+            final_att = attitude_error_deg(q, track.final_attitude_at(t));
             // (a NaN-propagating max: a non-finite rate must not read as 0)
             final_rate = (0..3)
                 .map(|i| (w[i] - m.wf[i]).abs())
@@ -736,7 +769,7 @@ pub fn simulate(
         let mut at = None;
         for s in steps.iter().rev() {
             let q = Quat::new(s.q[0], s.q[1], s.q[2], s.q[3]);
-            if attitude_error_deg(q, m.qf) <= 0.1 {
+            if attitude_error_deg(q, track.final_attitude_at(s.t)) <= 0.1 {
                 at = Some(s.t);
             } else {
                 break;
@@ -755,6 +788,8 @@ pub fn simulate(
             replans: count(&|o| matches!(o, ReplanOutcome::Applied)),
             replans_missed: count(&|o| matches!(o, ReplanOutcome::Missed)),
             replans_failed: count(&|o| matches!(o, ReplanOutcome::Failed(_))),
+            replans_slower: count(&|o| matches!(o, ReplanOutcome::Slower)),
+            end_time_s: steps.last().map_or(0.0, |s| s.t),
             replan_iterations_median: median(&replan_iterations),
             replan_iterations_max: log.iter().map(|r| r.iterations).max(),
             replan_time_median_s: sim.deadline.and(median(&replan_times)),

@@ -1,6 +1,7 @@
 //! A plan as a reference in time: attitude, body rate, angular acceleration and the
 //! feed-forward torque of a [`SlewSolution`] started at a given simulation time.
 use crate::bernstein::cumulative;
+use crate::exp_log::exp;
 use crate::rigid_body::body_rates;
 use crate::slew::SlewSolution;
 use crate::Quat;
@@ -50,15 +51,25 @@ impl Track {
         0.5 * (lo + hi)
     }
 
-    /// The reference at simulation time `t`; after the plan's end, its final state at rest
-    /// acceleration (the torque that holds the final rate, `omega x I omega`).
+    /// The final state carried on past the plan's end at simulation time `t`: the final
+    /// body rate held constant, so the attitude turns on as `q_f exp(omega_f (t - end))`
+    /// (the kinematics `q' = q [omega, 0] / 2` at a constant body rate; `q_f` at rest).
+    pub fn final_attitude_at(&self, t: f64) -> Quat<f64> {
+        let m = &self.plan.maneuver;
+        let dt = (t - self.end()).max(0.0);
+        m.qf * exp(m.wf.map(|w| w * dt))
+    }
+
+    /// The reference at simulation time `t`; after the plan's end, its final state carried
+    /// on at the final rate ([`Track::final_attitude_at`]) at rest acceleration (the torque
+    /// that holds the final rate, `omega x I omega`).
     pub fn at(&self, t: f64) -> ReferenceState {
         let m = &self.plan.maneuver;
         let local = t - self.start;
         if local >= self.plan.tf {
             let w = m.wf;
             return ReferenceState {
-                q: m.qf,
+                q: self.final_attitude_at(t),
                 omega: w,
                 alpha: [0.0; 3],
                 torque: m.body.torque(w, [0.0; 3]),
