@@ -39,10 +39,10 @@
 //!
 //! The plans use a fraction `plan_margin` of the torque bounds, the rest being the
 //! feedback's authority: a time-optimal plan at the full bound leaves none, and a body
-//! heavier than the plan's cannot follow it (on the paper's Table 2 slew with a 10 %
-//! inertia error, replanning then brings the final error from 8.4 deg down to 0.32 deg but
-//! not to 0.1 deg; `examples/closed_loop.rs` compares margins). A replan's bounds widen, up to
-//! the actuator's, to contain the command it starts from.
+//! heavier than the plan's cannot follow it on time (on the paper's Table 2 slew with a 10 %
+//! inertia error the plan alone ends 8.4 deg off; replanning lands, later than planned;
+//! `examples/closed_loop.rs` compares margins). A replan's bounds widen, up to the
+//! actuator's, to contain the command it starts from.
 //!
 //! ```
 //! use attitude::closed_loop::{simulate, ClosedLoopSettings, InertiaError};
