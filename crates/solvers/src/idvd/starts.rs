@@ -51,11 +51,13 @@ pub fn starts<M: FlatProblem>(
     // scale the speed: a control grows like lambda^2 from rest; iterate for nonzero rates
     let mut scaled = paper.clone();
     // (a scaled start the model cannot evaluate, e.g. beyond a span it is known on, stops
-    // the scaling at the last one it could; only the constant-speed start must evaluate)
-    control_ratio(model, layout, &paper)?;
-    for _ in 0..6 {
-        let Ok(r) = control_ratio(model, layout, &scaled) else {
-            break;
+    // the scaling at the last one it could; only the constant-speed start, the first
+    // iterate, must evaluate)
+    for i in 0..6 {
+        let r = match control_ratio(model, layout, &scaled) {
+            Ok(r) => r,
+            Err(e) if i == 0 => return Err(e),
+            Err(_) => break,
         };
         if !r.is_finite() || r <= 0.0 {
             break;
