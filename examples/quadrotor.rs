@@ -8,7 +8,7 @@
 //! `cargo run --release --example quadrotor`
 use idvd::core::problem::{FlatProblem, Hints};
 use idvd::core::time_map::virtual_to_time;
-use idvd::core::{CoreError, Jet, Quadratic, Scalar};
+use idvd::core::{CoreError, Jet, Scalar, SpeedProfile};
 use idvd::solvers::idvd::{plan, Plan, PlanSettings};
 use idvd::translation::{match_boundary, EndPoint, PolynomialCurve};
 use nalgebra::{SVector, Vector3};
@@ -178,7 +178,7 @@ impl FlatProblem for Move {
     fn curves<T: Scalar>(
         &self,
         b: &[T],
-        law: &Quadratic<T>,
+        law: &SpeedProfile<T>,
     ) -> Result<PolynomialCurve<T, 4>, CoreError> {
         let end = |y: [f64; 4], snap: &[T]| {
             let z = SVector::<T, 4>::from_element(T::zero());
@@ -210,7 +210,7 @@ impl FlatProblem for Move {
         c: &PolynomialCurve<T, 4>,
         _p: &(),
         tau: f64,
-        lam: [T; 3],
+        lam: [T; 4],
         out: &mut [T],
     ) -> Result<(), CoreError> {
         let v = &self.vehicle;
@@ -240,7 +240,7 @@ impl FlatProblem for Move {
         c: &PolynomialCurve<T, 4>,
         _p: &(),
         tau: f64,
-        lam: [T; 3],
+        lam: [T; 4],
         out: &mut [T],
     ) -> Result<(), CoreError> {
         let u = self
@@ -286,7 +286,7 @@ pub fn plan_move(m: &Move, points: usize) -> Result<Plan, idvd::solvers::idvd::P
 pub fn time_jet(m: &Move, p: &Plan, tau: f64) -> Jet<SVector<f64, 4>, 5> {
     let law = p.law();
     let c = m.curves(p.boundary(), &law).expect("the plan's curves");
-    virtual_to_time(&jet4(&c, tau), law.eval(tau))
+    virtual_to_time(&jet4(&c, tau), law.jet(tau))
 }
 
 /// Fly the planned thrust and torques from the start state (Newton's and Euler's equations
@@ -307,7 +307,7 @@ pub fn fly(m: &Move, p: &Plan) -> Result<Vec<f64>, CoreError> {
         |tau, x, dx| {
             let tau = tau.clamp(0.0, 1.0);
             let u = u_at(tau);
-            let lam = law.eval(tau)[0];
+            let lam = law.jet(tau)[0];
             let q = [x[6], x[7], x[8], x[9]];
             let w = [x[10], x[11], x[12]];
             // thrust along the simulated body z axis

@@ -2,7 +2,7 @@
 //! `[target]`, `[docking]` and `[method]`, validated key by key, and the solve with its check.
 use super::reader::{err, short, short_list, Section, SpecError};
 use super::solve::{
-    failed, median, timed, Check, DockingReport, Outcome, Rows, SolveOptions, Summary,
+    failed, median, timed, Check, DockingReport, LawSummary, Outcome, Rows, SolveOptions, Summary,
 };
 use super::spec::{
     body, inertia, mass_and_force, planner_keys, reference_settings_with, PsDefaults,
@@ -50,6 +50,8 @@ const IDVD_KEYS: &[&str] = &[
     "order",
     "points",
     "speed_law",
+    "law_degree",
+    "law_pieces",
     "feasibility",
     "starts",
     "polish",
@@ -371,6 +373,7 @@ pub fn run(spec: &DockingSpec, opts: &SolveOptions) -> Result<Outcome, CliError>
                 order: None,
                 points: None,
                 speed_law: None,
+                law: LawSummary::default(),
                 feasibility: None,
                 tf: r.tf,
                 status,
@@ -422,6 +425,10 @@ pub fn run(spec: &DockingSpec, opts: &SolveOptions) -> Result<Outcome, CliError>
             order: Some(s.order),
             points: Some(p.points),
             speed_law: Some(p.speed_law.name().into()),
+            law: LawSummary::of(
+                p.speed_law,
+                &sol.decision[sol.decision.len() - p.speed_law.n_params()..],
+            ),
             feasibility: Some(format!("{:?}", p.feasibility).to_lowercase()),
             tf: sol.tf,
             status,

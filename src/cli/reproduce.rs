@@ -109,7 +109,7 @@ pub fn rows(quick: bool, mut progress: impl FnMut(&Row)) -> Vec<Row> {
                         if let Some((sol, _)) = &main {
                             let sol: &attitude::slew::SlewSolution = sol;
                             let nb = sol.decision.len() - sol.speed_params.len();
-                            let q = SpeedLawKind::Eq20.quadratic(&sol.speed_params);
+                            let q = flatness_core::speed_law::Eq20::quadratic(&sol.speed_params);
                             let mut w = sol.decision[..nb].to_vec();
                             w.extend([q.c0, q.c1, q.c2]);
                             warm_starts.push(w);

@@ -7,7 +7,7 @@ use argmin::core::{Error as ArgminError, State, KV};
 use attitude::slew::{solve, Maneuver, SlewCheck, SlewSettings, SlewSolution};
 use attitude::time_optimal::{self, Guess, ReferenceSettings, ReferenceSolution, Verification};
 use attitude::EigenaxisSlew;
-use flatness_core::{SpeedLaw, Trajectory};
+use flatness_core::{SpeedLaw, SpeedLawKind, Trajectory};
 use serde::Serialize;
 use solvers::argmin_sqp::{SqpIterState, SqpObservers};
 use std::io::Write;
@@ -81,6 +81,37 @@ pub struct DockingReport {
     pub min_keep_out_distance_m: f64,
 }
 
+/// The speed law's size and parameters in a JSON summary: `law_degree` and `law_pieces` for
+/// the families that have them, `speed_law_params` for every IDVD plan.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct LawSummary {
+    /// Degree of a Bernstein or B-spline law.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub law_degree: Option<usize>,
+    /// Pieces of a B-spline law.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub law_pieces: Option<usize>,
+    /// The law's parameters (IDVD).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub speed_law_params: Option<Vec<f64>>,
+}
+
+impl LawSummary {
+    /// The summary of a law and its parameters.
+    pub fn of(kind: SpeedLawKind, params: &[f64]) -> Self {
+        let (law_degree, law_pieces) = match kind {
+            SpeedLawKind::Bernstein { degree } => (Some(degree), None),
+            SpeedLawKind::BSpline { degree, pieces } => (Some(degree), Some(pieces)),
+            _ => (None, None),
+        };
+        Self {
+            law_degree,
+            law_pieces,
+            speed_law_params: Some(params.to_vec()),
+        }
+    }
+}
+
 /// The JSON summary of `idvd solve`.
 #[derive(Debug, Clone, Serialize)]
 pub struct Summary {
@@ -92,6 +123,9 @@ pub struct Summary {
     pub points: Option<usize>,
     /// Speed law (IDVD).
     pub speed_law: Option<String>,
+    /// The speed law's size and parameters (IDVD).
+    #[serde(flatten)]
+    pub law: LawSummary,
     /// `"continuous"` or `"points"` (IDVD).
     pub feasibility: Option<String>,
     /// Final time.
@@ -430,6 +464,7 @@ fn run_attitude(spec: &AttitudeSpec, opts: &SolveOptions) -> Result<Outcome, Cli
                     order: None,
                     points: Some(*points),
                     speed_law: None,
+                    law: LawSummary::default(),
                     feasibility: None,
                     tf: slew.tf,
                     status: if ok { "ClosedForm" } else { "Unverified" }.into(),
@@ -490,6 +525,7 @@ fn run_translation(spec: &TranslationSpec, opts: &SolveOptions) -> Result<Outcom
             order: Some(settings.order),
             points: Some(p.points),
             speed_law: Some(p.speed_law.name().into()),
+            law: LawSummary::of(p.speed_law, &sol.speed_params),
             feasibility: Some(format!("{:?}", p.feasibility).to_lowercase()),
             tf: sol.tf,
             status,
@@ -563,6 +599,7 @@ fn transfer_reference(
             order: None,
             points: None,
             speed_law: None,
+            law: LawSummary::default(),
             feasibility: None,
             tf: r.tf,
             status,
@@ -614,6 +651,7 @@ fn idvd_summary(
         order: Some(settings.order),
         points: Some(settings.points),
         speed_law: Some(settings.speed_law.name().into()),
+        law: LawSummary::of(settings.speed_law, &sol.speed_params),
         feasibility: Some(format!("{:?}", settings.feasibility).to_lowercase()),
         tf: sol.tf,
         status,
@@ -764,6 +802,7 @@ fn pseudospectral(
             order: None,
             points: None,
             speed_law: None,
+            law: LawSummary::default(),
             feasibility: None,
             tf: sol.tf,
             status,

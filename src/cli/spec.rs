@@ -115,6 +115,8 @@ const IDVD_KEYS: &[&str] = &[
     "order",
     "points",
     "speed_law",
+    "law_degree",
+    "law_pieces",
     "feasibility",
     "starts",
     "polish",
@@ -403,10 +405,7 @@ pub(super) struct PlannerKeys {
 
 pub(super) fn planner_keys(m: &Section, max_order: usize) -> Result<PlannerKeys, SpecError> {
     let d = PlanSettings::default();
-    let speed_law = match m.choice("speed_law", &["eq20", "eq36", "eq20-cone"])? {
-        Some(s) => SpeedLawKind::parse(s).ok_or_else(|| err(&m.key("speed_law"), "unknown"))?,
-        None => d.speed_law,
-    };
+    let speed_law = speed_law_keys(m, d.speed_law)?;
     let order = match m.integer("order", i64::MIN, i64::MAX)? {
         None => 5,
         Some(o) if o < 3 || o % 2 == 0 || o > max_order as i64 => {
@@ -504,6 +503,66 @@ pub(super) fn planner_keys(m: &Section, max_order: usize) -> Result<PlannerKeys,
             ..d
         },
     })
+}
+
+/// Default degree of `speed_law = "bernstein"`.
+const DEFAULT_BERNSTEIN_DEGREE: usize = 6;
+/// Default degree of `speed_law = "bspline"`.
+const DEFAULT_BSPLINE_DEGREE: usize = 3;
+/// Default piece count of `speed_law = "bspline"`.
+const DEFAULT_BSPLINE_PIECES: usize = 8;
+
+/// `speed_law` with its size keys `law_degree` (Bernstein, B-spline) and `law_pieces`
+/// (B-spline); a size key of a family that has no such size is refused.
+pub(super) fn speed_law_keys(
+    m: &Section,
+    default: SpeedLawKind,
+) -> Result<SpeedLawKind, SpecError> {
+    use flatness_core::speed_law::{BSPLINE_DEGREES, MAX_BERNSTEIN_DEGREE, MAX_BSPLINE_PIECES};
+    let name = m.choice(
+        "speed_law",
+        &["eq20", "eq36", "eq20-cone", "bernstein", "bspline"],
+    )?;
+    let refuse = |k: &str, what: &str| -> Result<(), SpecError> {
+        if m.has(k) {
+            Err(err(&m.key(k), what))
+        } else {
+            Ok(())
+        }
+    };
+    match name {
+        Some("bernstein") => {
+            refuse("law_pieces", "applies only to speed_law = \"bspline\"")?;
+            let degree = m
+                .count("law_degree", 2, MAX_BERNSTEIN_DEGREE)?
+                .unwrap_or(DEFAULT_BERNSTEIN_DEGREE);
+            Ok(SpeedLawKind::Bernstein { degree })
+        }
+        Some("bspline") => {
+            let degree = m
+                .count(
+                    "law_degree",
+                    *BSPLINE_DEGREES.start(),
+                    *BSPLINE_DEGREES.end(),
+                )?
+                .unwrap_or(DEFAULT_BSPLINE_DEGREE);
+            let pieces = m
+                .count("law_pieces", 1, MAX_BSPLINE_PIECES)?
+                .unwrap_or(DEFAULT_BSPLINE_PIECES);
+            Ok(SpeedLawKind::BSpline { degree, pieces })
+        }
+        other => {
+            let what = "applies only to speed_law = \"bernstein\" or \"bspline\"";
+            refuse("law_degree", what)?;
+            refuse("law_pieces", what)?;
+            match other {
+                Some(s) => {
+                    SpeedLawKind::parse(s).ok_or_else(|| err(&m.key("speed_law"), "unknown"))
+                }
+                None => Ok(default),
+            }
+        }
+    }
 }
 
 /// The IDVD keys of `[method]`.
@@ -984,6 +1043,27 @@ feasibility = "points"
         // fewer starts than the default polish: every start is polished
         let two = settings(&GOOD.replace("points = 50", "points = 50\nstarts = 2"));
         assert_eq!((two.starts, two.polish), (2, 2));
+        // the richer laws and their sizes (defaults: degree 6; degree 3 on 8 pieces)
+        let law = |to: &str| settings(&GOOD.replace("\"eq36\"", to)).speed_law;
+        assert_eq!(law("\"bernstein\""), SpeedLawKind::Bernstein { degree: 6 });
+        assert_eq!(
+            law("\"bernstein\"\nlaw_degree = 9"),
+            SpeedLawKind::Bernstein { degree: 9 }
+        );
+        assert_eq!(
+            law("\"bspline\""),
+            SpeedLawKind::BSpline {
+                degree: 3,
+                pieces: 8
+            }
+        );
+        assert_eq!(
+            law("\"bspline\"\nlaw_degree = 2\nlaw_pieces = 5"),
+            SpeedLawKind::BSpline {
+                degree: 2,
+                pieces: 5
+            }
+        );
     }
 
     #[test]
@@ -1004,6 +1084,43 @@ feasibility = "points"
             ("order = 7", "order = 6", "method.order"),
             ("order = 7", "order = 51", "method.order"),
             ("\"eq36\"", "\"eq99\"", "method.speed_law"),
+            (
+                "\"eq36\"",
+                "\"bernstein\"\nlaw_degree = 13",
+                "method.law_degree",
+            ),
+            (
+                "\"eq36\"",
+                "\"bernstein\"\nlaw_degree = 1",
+                "method.law_degree",
+            ),
+            (
+                "\"eq36\"",
+                "\"bernstein\"\nlaw_pieces = 4",
+                "method.law_pieces",
+            ),
+            (
+                "\"eq36\"",
+                "\"bspline\"\nlaw_degree = 4",
+                "method.law_degree",
+            ),
+            (
+                "\"eq36\"",
+                "\"bspline\"\nlaw_pieces = 0",
+                "method.law_pieces",
+            ),
+            (
+                "\"eq36\"",
+                "\"bspline\"\nlaw_pieces = 33",
+                "method.law_pieces",
+            ),
+            (
+                "\"eq36\"",
+                "\"bspline\"\nlaw_pieces = 4.0",
+                "method.law_pieces",
+            ),
+            ("\"eq36\"", "\"eq36\"\nlaw_degree = 3", "method.law_degree"),
+            ("\"eq36\"", "\"eq20\"\nlaw_pieces = 3", "method.law_pieces"),
             ("points = 50", "points = 50\npolish = 0", "method.polish"),
         ];
         for (from, to, key) in cases {

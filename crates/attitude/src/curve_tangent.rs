@@ -437,7 +437,7 @@ mod tests {
                 ],
                 2,
             ),
-            [x[12], x[13], x[0] * 0.0],
+            [x[12], x[13], x[0] * 0.0, x[0] * 0.0],
         );
         let r = crate::body_rates(&y);
         let want = body.torque(r.omega, r.alpha);

@@ -38,6 +38,7 @@ pub mod scalar;
 pub mod series;
 pub mod special;
 pub mod speed_law;
+pub mod speed_profile;
 pub mod time_map;
 pub mod trajectory;
 
@@ -48,4 +49,5 @@ pub use jet::{pair, FlatValue, Jet, Pair, MAX_JET_ORDER};
 pub use problem::{FlatProblem, Hints, SlackJacobian};
 pub use scalar::Scalar;
 pub use speed_law::{Quadratic, SpeedLaw, SpeedLawKind};
+pub use speed_profile::SpeedProfile;
 pub use trajectory::Trajectory;

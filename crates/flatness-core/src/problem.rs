@@ -3,9 +3,9 @@
 //!
 //! A [`FlatProblem`] builds its flat output(s) from a *boundary block* of free variables
 //! (the boundary derivatives its end conditions leave open: angular accelerations and jerks
-//! of a slew, accelerations of a translation) and one speed law
-//! `lambda(tau) = c0 + c1 tau + c2 tau^2` that every output shares, so that all of them
-//! reach the end together at `t_f = int_0^1 dtau / lambda`. At any `tau` it gives the
+//! of a slew, accelerations of a translation) and one speed law `lambda(tau)` (a
+//! [`SpeedProfile`]: a quadratic, a Bernstein polynomial or a B-spline) that every output
+//! shares, so that all of them reach the end together at `t_f = int_0^1 dtau / lambda`. At any `tau` it gives the
 //! *slacks* of its constraint series (control bounds, path constraints), nonnegative where
 //! the constraint holds, and its controls. Everything is generic over [`Scalar`]: the
 //! planner differentiates the same code with dual numbers. A model may add a hand-written
@@ -13,23 +13,23 @@
 //!
 //! ```
 //! use flatness_core::problem::{FlatProblem, Hints};
-//! use flatness_core::{CoreError, Quadratic, Scalar};
+//! use flatness_core::{CoreError, Quadratic, Scalar, SpeedProfile};
 //!
 //! /// A unit mass on a line from x = 0 to x = 1, at rest at both ends, |u| <= 1: the
 //! /// cubic that meets position and velocity (no free boundary variables).
 //! struct Line;
 //!
 //! impl FlatProblem for Line {
-//!     type Curves<T: Scalar> = Quadratic<T>; // the curve is fixed; keep the law
+//!     type Curves<T: Scalar> = (); // the curve is fixed
 //!     type Point = ();
 //!     fn boundary_len(&self) -> usize { 0 }
-//!     fn curves<T: Scalar>(&self, _b: &[T], law: &Quadratic<T>) -> Result<Quadratic<T>, CoreError> {
-//!         Ok(*law)
+//!     fn curves<T: Scalar>(&self, _b: &[T], _law: &SpeedProfile<T>) -> Result<(), CoreError> {
+//!         Ok(())
 //!     }
 //!     fn point(&self, _tau: f64) {}
 //!     fn n_series(&self) -> usize { 2 }
 //!     fn n_control_series(&self) -> usize { 2 }
-//!     fn slacks<T: Scalar>(&self, c: &Quadratic<T>, _p: &(), tau: f64, lam: [T; 3], out: &mut [T]) -> Result<(), CoreError> {
+//!     fn slacks<T: Scalar>(&self, c: &(), _p: &(), tau: f64, lam: [T; 4], out: &mut [T]) -> Result<(), CoreError> {
 //!         let mut u = [T::zero()];
 //!         self.controls(c, &(), tau, lam, &mut u)?;
 //!         out[0] = T::one() - u[0];
@@ -37,7 +37,7 @@
 //!         Ok(())
 //!     }
 //!     fn n_controls(&self) -> usize { 1 }
-//!     fn controls<T: Scalar>(&self, _c: &Quadratic<T>, _p: &(), tau: f64, lam: [T; 3], out: &mut [T]) -> Result<(), CoreError> {
+//!     fn controls<T: Scalar>(&self, _c: &(), _p: &(), tau: f64, lam: [T; 4], out: &mut [T]) -> Result<(), CoreError> {
 //!         // x = 3 tau^2 - 2 tau^3: x'' = 6 - 12 tau, u = x_tt = lambda^2 x'' + lambda lambda' x'
 //!         let (x1, x2) = (6.0 * tau - 6.0 * tau * tau, 6.0 - 12.0 * tau);
 //!         out[0] = lam[0] * lam[0] * T::cst(x2) + lam[0] * lam[1] * T::cst(x1);
@@ -48,14 +48,14 @@
 //!     }
 //! }
 //!
-//! let law = Quadratic { c0: 0.5, c1: 0.0, c2: 0.0 }; // t_f = 2
+//! let law = SpeedProfile::from(Quadratic { c0: 0.5, c1: 0.0, c2: 0.0 }); // t_f = 2
 //! let c = Line.curves::<f64>(&[], &law).unwrap();
 //! let mut s = [0.0; 2];
-//! Line.slacks(&c, &(), 0.0, law.eval(0.0), &mut s).unwrap();
+//! Line.slacks(&c, &(), 0.0, law.jet(0.0), &mut s).unwrap();
 //! assert!((s[0] - (1.0 - 1.5)).abs() < 1e-15); // u(0) = 6 / 4: the bound is violated
 //! ```
 use crate::rng::SplitMix64;
-use crate::{CoreError, Quadratic, Scalar};
+use crate::{CoreError, Quadratic, Scalar, SpeedProfile};
 use nalgebra::{Const, U1};
 use num_dual::{Derivative, DualSVec64};
 
@@ -105,7 +105,7 @@ pub trait FlatProblem: Sync {
     fn curves<T: Scalar>(
         &self,
         boundary: &[T],
-        law: &Quadratic<T>,
+        law: &SpeedProfile<T>,
     ) -> Result<Self::Curves<T>, CoreError>;
     /// The precomputation of the evaluation point `tau`.
     fn point(&self, tau: f64) -> Self::Point;
@@ -113,15 +113,15 @@ pub trait FlatProblem: Sync {
     fn n_series(&self) -> usize;
     /// How many of the series (the first ones) bound controls.
     fn n_control_series(&self) -> usize;
-    /// The slacks of every series at `tau` (with its `point`), given
-    /// `lam = [lambda, lambda', lambda'']` there; `out` has [`n_series`](Self::n_series)
+    /// The slacks of every series at `tau` (with its `point`), given the law's jet
+    /// `lam = [lambda, lambda', lambda'', lambda''']` there; `out` has [`n_series`](Self::n_series)
     /// entries. An error where the model is singular.
     fn slacks<T: Scalar>(
         &self,
         curves: &Self::Curves<T>,
         point: &Self::Point,
         tau: f64,
-        lam: [T; 3],
+        lam: [T; 4],
         out: &mut [T],
     ) -> Result<(), CoreError>;
     /// Number of controls.
@@ -132,7 +132,7 @@ pub trait FlatProblem: Sync {
         curves: &Self::Curves<T>,
         point: &Self::Point,
         tau: f64,
-        lam: [T; 3],
+        lam: [T; 4],
         out: &mut [T],
     ) -> Result<(), CoreError>;
     /// [`slacks`](Self::slacks) and [`controls`](Self::controls) at one point together
@@ -143,7 +143,7 @@ pub trait FlatProblem: Sync {
         curves: &Self::Curves<T>,
         point: &Self::Point,
         tau: f64,
-        lam: [T; 3],
+        lam: [T; 4],
         slacks: &mut [T],
         controls: &mut [T],
     ) -> Result<(), CoreError> {

@@ -1,5 +1,8 @@
 //! Virtual-domain speed laws `lambda(tau) = dtau/dt > 0` and the time they imply (Eq. 19).
 use crate::special::atan_sqrt_ratio;
+use crate::speed_profile::{
+    bernstein_to_monomial, bspline_coefficients, quadratic_control_points, Piecewise, SpeedProfile,
+};
 use crate::{CoreError, Scalar};
 
 /// A family of positive speed laws `lambda(tau; p)` with parameter vector `p`.
@@ -12,8 +15,9 @@ pub trait SpeedLaw {
     fn name(&self) -> &'static str;
     /// Length of the parameter vector.
     fn n_params(&self) -> usize;
-    /// `[lambda, lambda', lambda'']` at `tau` (a prime is d/dtau).
-    fn lambda<T: Scalar>(&self, p: &[T], tau: T) -> [T; 3];
+    /// `[lambda, lambda', lambda'', lambda''']` at `tau` (a prime is d/dtau): the jet the
+    /// virtual-to-time map needs up to the fourth time derivative (a quadrotor's snap).
+    fn lambda<T: Scalar>(&self, p: &[T], tau: T) -> [T; 4];
     /// The first `len` Taylor coefficients `lambda^(j)(tau) / j!` about `tau`.
     fn taylor<T: Scalar>(&self, p: &[T], tau: T, len: usize) -> Vec<T>;
     /// `t(tau) = int_0^tau ds / lambda(s)` (Eq. 19).
@@ -72,6 +76,12 @@ impl<T: Scalar> Quadratic<T> {
             self.c1 + two * self.c2 * tau,
             two * self.c2,
         ]
+    }
+
+    /// `[lambda, lambda', lambda'', lambda''' = 0]` at `tau`.
+    pub fn jet(&self, tau: T) -> [T; 4] {
+        let [l, l1, l2] = self.eval(tau);
+        [l, l1, l2, T::zero()]
     }
 
     /// Taylor coefficients about `tau`.
@@ -213,8 +223,8 @@ macro_rules! quadratic_law {
             fn n_params(&self) -> usize {
                 $n
             }
-            fn lambda<T: Scalar>(&self, p: &[T], tau: T) -> [T; 3] {
-                Self::quadratic(p).eval(tau)
+            fn lambda<T: Scalar>(&self, p: &[T], tau: T) -> [T; 4] {
+                Self::quadratic(p).jet(tau)
             }
             fn taylor<T: Scalar>(&self, p: &[T], tau: T, len: usize) -> Vec<T> {
                 Self::quadratic(p).taylor(tau, len)
@@ -267,7 +277,16 @@ impl Eq36 {
     }
 }
 
-/// The quadratic speed laws by name, for configuration files and planners.
+/// Highest degree of a [`SpeedLawKind::Bernstein`] law.
+pub const MAX_BERNSTEIN_DEGREE: usize = 12;
+/// Degrees of a [`SpeedLawKind::BSpline`] law (C^1 at least, so that controls made of
+/// `lambda'` stay continuous).
+pub const BSPLINE_DEGREES: std::ops::RangeInclusive<usize> = 2..=3;
+/// Most pieces of a [`SpeedLawKind::BSpline`] law.
+pub const MAX_BSPLINE_PIECES: usize = 32;
+
+/// The speed-law families by name, for configuration files and planners: the paper's
+/// quadratics and two richer families that contain them.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum SpeedLawKind {
@@ -277,10 +296,28 @@ pub enum SpeedLawKind {
     Eq36,
     /// [`Eq20Cone`], Eq. 20's admissible set in three Bernstein parameters.
     Eq20Cone,
+    /// A polynomial of degree `degree` in Bernstein form,
+    /// `lambda = sum_i p_i C(m, i) tau^i (1 - tau)^(m - i)`, `m + 1` parameters kept
+    /// `p_i > 0` (sufficient for `lambda > 0` by the convex-hull property; the quadratics
+    /// are the case `m = 2`, and every quadratic is one of degree `m >= 2`).
+    Bernstein {
+        /// Polynomial degree `m`, 2 to [`MAX_BERNSTEIN_DEGREE`].
+        degree: usize,
+    },
+    /// A B-spline of degree `degree` (2 or 3: C^1 or C^2) on `pieces` uniform pieces with a
+    /// clamped knot vector, `pieces + degree` control points kept `p_i > 0` (the first and
+    /// last are `lambda(0)` and `lambda(1)`).
+    BSpline {
+        /// Polynomial degree of each piece.
+        degree: usize,
+        /// Number of uniform pieces, 1 to [`MAX_BSPLINE_PIECES`].
+        pieces: usize,
+    },
 }
 
 impl SpeedLawKind {
-    /// Parse `"eq20"`, `"eq36"` or `"eq20-cone"`.
+    /// Parse `"eq20"`, `"eq36"` or `"eq20-cone"` (the families with a size are built
+    /// with their fields).
     pub fn parse(s: &str) -> Option<Self> {
         match s {
             "eq20" => Some(Self::Eq20),
@@ -290,12 +327,38 @@ impl SpeedLawKind {
         }
     }
 
+    /// Whether the law is one quadratic (the paper's families).
+    pub fn is_quadratic(&self) -> bool {
+        matches!(self, Self::Eq20 | Self::Eq36 | Self::Eq20Cone)
+    }
+
+    /// A typed check of the family's size: the degree and piece count within their
+    /// ranges (the message names the field at fault).
+    pub fn validate(&self) -> Result<(), String> {
+        match *self {
+            Self::Bernstein { degree } if !(2..=MAX_BERNSTEIN_DEGREE).contains(&degree) => Err(
+                format!("degree {degree}: a Bernstein law has degree 2 to {MAX_BERNSTEIN_DEGREE}"),
+            ),
+            Self::BSpline { degree, .. } if !BSPLINE_DEGREES.contains(&degree) => Err(format!(
+                "degree {degree}: a B-spline law has degree {} to {}",
+                BSPLINE_DEGREES.start(),
+                BSPLINE_DEGREES.end()
+            )),
+            Self::BSpline { pieces, .. } if !(1..=MAX_BSPLINE_PIECES).contains(&pieces) => Err(
+                format!("pieces {pieces}: a B-spline law has 1 to {MAX_BSPLINE_PIECES} pieces"),
+            ),
+            _ => Ok(()),
+        }
+    }
+
     /// Parameters of the constant law `lambda = c`.
     pub fn constant(&self, c: f64) -> Vec<f64> {
         match self {
             Self::Eq20 => vec![c, 0.0, 0.0, 0.0, 0.0],
             Self::Eq36 => vec![c, 0.0, 0.0],
             Self::Eq20Cone => vec![c, c, c],
+            // (the basis is a partition of unity)
+            _ => vec![c; self.n_params()],
         }
     }
 
@@ -305,33 +368,60 @@ impl SpeedLawKind {
     }
 
     /// Parameters of this kind that give the quadratic `q`, when it is in the kind's
-    /// admissible set (Eq. 20 and its cone need `q` in the cone of [`Eq20`]).
+    /// admissible set (Eq. 20 and its cone need `q` in the cone of [`Eq20`]; the Bernstein
+    /// and B-spline laws need the control points that reproduce `q` to be positive, which
+    /// holds whenever `q`'s own Bernstein coefficients are).
     pub fn from_quadratic(&self, q: Quadratic<f64>) -> Option<Vec<f64>> {
         let cone = [q.c0, q.c0 + 0.5 * q.c1, q.c0 + q.c1 + q.c2];
         let in_cone = cone.iter().all(|&v| v >= 0.0) && cone[1] <= cone[0] + cone[2];
-        match self {
+        match *self {
             Self::Eq36 => Some(vec![q.c0, q.c1, q.c2]),
             Self::Eq20Cone => in_cone.then(|| cone.to_vec()),
             Self::Eq20 => in_cone.then(|| Eq20Cone::to_eq20(&cone).to_vec()),
+            Self::Bernstein { degree } => {
+                let p = quadratic_control_points(&q, degree, 1);
+                p.iter().all(|&v| v > 0.0).then_some(p)
+            }
+            Self::BSpline { degree, pieces } => {
+                let p = quadratic_control_points(&q, degree, pieces);
+                p.iter().all(|&v| v > 0.0).then_some(p)
+            }
         }
     }
 
     /// The parameters as functions of the polynomial coefficients, for the kinds where that
-    /// map is one-to-one (Eq. 36, the cone); `None` for Eq. 20 (redundant).
+    /// map is one-to-one (Eq. 36, the cone); `None` for Eq. 20 (redundant) and the richer
+    /// families.
     pub fn params_of_quadratic<T: Scalar>(&self, q: &Quadratic<T>) -> Option<Vec<T>> {
         match self {
             Self::Eq36 => Some(vec![q.c0, q.c1, q.c2]),
             Self::Eq20Cone => Some(vec![q.c0, q.c0 + q.c1 * T::cst(0.5), q.c0 + q.c1 + q.c2]),
-            Self::Eq20 => None,
+            _ => None,
         }
     }
 
-    /// The polynomial coefficients of the law.
-    pub fn quadratic<T: Scalar>(&self, p: &[T]) -> Quadratic<T> {
+    /// The polynomial coefficients of a quadratic law (`None` for the richer families).
+    pub fn quadratic<T: Scalar>(&self, p: &[T]) -> Option<Quadratic<T>> {
         match self {
-            Self::Eq20 => Eq20::quadratic(p),
-            Self::Eq36 => Eq36::quadratic(p),
-            Self::Eq20Cone => Eq20Cone::quadratic(p),
+            Self::Eq20 => Some(Eq20::quadratic(p)),
+            Self::Eq36 => Some(Eq36::quadratic(p)),
+            Self::Eq20Cone => Some(Eq20Cone::quadratic(p)),
+            _ => None,
+        }
+    }
+
+    /// The law of the parameters `p`, ready to evaluate.
+    pub fn profile<T: Scalar>(&self, p: &[T]) -> SpeedProfile<T> {
+        match *self {
+            Self::Eq20 => Eq20::quadratic(p).into(),
+            Self::Eq36 => Eq36::quadratic(p).into(),
+            Self::Eq20Cone => Eq20Cone::quadratic(p).into(),
+            Self::Bernstein { .. } => {
+                SpeedProfile::Piecewise(Piecewise::new(vec![bernstein_to_monomial(p)]))
+            }
+            Self::BSpline { degree, pieces } => {
+                SpeedProfile::Piecewise(Piecewise::new(bspline_coefficients(p, degree, pieces)))
+            }
         }
     }
 }
@@ -342,32 +432,37 @@ impl SpeedLaw for SpeedLawKind {
             Self::Eq20 => Eq20.name(),
             Self::Eq36 => Eq36.name(),
             Self::Eq20Cone => Eq20Cone.name(),
+            Self::Bernstein { .. } => "bernstein",
+            Self::BSpline { .. } => "bspline",
         }
     }
     fn n_params(&self) -> usize {
-        match self {
+        match *self {
             Self::Eq20 => 5,
-            _ => 3,
+            Self::Eq36 | Self::Eq20Cone => 3,
+            Self::Bernstein { degree } => degree + 1,
+            Self::BSpline { degree, pieces } => degree + pieces,
         }
     }
-    fn lambda<T: Scalar>(&self, p: &[T], tau: T) -> [T; 3] {
-        self.quadratic(p).eval(tau)
+    fn lambda<T: Scalar>(&self, p: &[T], tau: T) -> [T; 4] {
+        self.profile(p).jet(tau)
     }
     fn taylor<T: Scalar>(&self, p: &[T], tau: T, len: usize) -> Vec<T> {
-        self.quadratic(p).taylor(tau, len)
+        self.profile(p).taylor(tau, len)
     }
     fn time<T: Scalar>(&self, p: &[T], tau: T) -> T {
-        self.quadratic(p).time(tau)
+        self.profile(p).time(tau)
     }
     fn positivity<T: Scalar>(&self, p: &[T]) -> Vec<T> {
         match self {
             Self::Eq20 => Eq20.positivity(p),
             Self::Eq36 => Eq36.positivity(p),
             Self::Eq20Cone => Eq20Cone.positivity(p),
+            _ => p.to_vec(),
         }
     }
     fn min_on_unit(&self, p: &[f64]) -> (f64, f64) {
-        self.quadratic(p).min_on_unit()
+        self.profile(p).min_on_unit()
     }
 }
 

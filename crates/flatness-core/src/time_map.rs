@@ -11,20 +11,22 @@
 //!
 //! Higher orders (snap and beyond, for jets `Jet<V, N>` with `N > 4`) apply the operator
 //! `D = lambda d/dtau` to the Taylor polynomial of `y` about the point: `d^k y / dt^k` is the
-//! constant term of `D^k y`. `lambda` is taken as the quadratic its three entries describe
-//! (`lambda''' = 0`, as for every speed law of the planner).
+//! constant term of `D^k y`. `lambda` is taken as the cubic its four entries describe
+//! (`lambda''''` enters only from the fifth time derivative on, and is zero for the
+//! quadratic and cubic laws of the planner).
 // (index loops over derivative orders read like the formulas)
 #![allow(clippy::needless_range_loop)]
 use crate::{FlatValue, Jet, Scalar};
 
 /// The coefficients `a[k][j]` of `d^k y / dt^k = sum_j a[k][j] d^j y / dtau^j`, `k, j < n`,
-/// for `lam = [lambda, lambda', lambda'']` (`a[k][k] = lambda^k`; `a[k][0] = 0` for `k > 0`).
-fn chain_coefficients<T: Scalar>(lam: [T; 3], n: usize) -> Vec<Vec<T>> {
+/// for `lam = [lambda, lambda', lambda'', lambda''']` (`a[k][k] = lambda^k`; `a[k][0] = 0`
+/// for `k > 0`).
+fn chain_coefficients<T: Scalar>(lam: [T; 4], n: usize) -> Vec<Vec<T>> {
     // D acts on polynomials in s = tau - tau0 with coefficients p_i (of s^i):
-    // lambda(s) = l0 + l1 s + l2 s^2 / 2, D p = lambda p'. The term y^(j) s^j / j! of y
-    // contributes to D^k y through the polynomial e_j = s^j / j!.
-    let [l0, l1, l2] = lam;
-    let half = T::cst(0.5);
+    // lambda(s) = l0 + l1 s + l2 s^2 / 2 + l3 s^3 / 6, D p = lambda p'. The term
+    // y^(j) s^j / j! of y contributes to D^k y through the polynomial e_j = s^j / j!.
+    let [l0, l1, l2, l3] = lam;
+    let (half, sixth) = (T::cst(0.5), T::cst(1.0 / 6.0));
     let mut a = vec![vec![T::zero(); n]; n];
     for j in 0..n {
         // polynomial e_j, degree j
@@ -38,11 +40,12 @@ fn chain_coefficients<T: Scalar>(lam: [T; 3], n: usize) -> Vec<Vec<T>> {
             }
             // p' then times lambda: degree grows by 1 and falls by 1
             let dp: Vec<T> = (1..p.len()).map(|i| p[i] * T::cst(i as f64)).collect();
-            let mut q = vec![T::zero(); dp.len() + 2];
+            let mut q = vec![T::zero(); dp.len() + 3];
             for (i, &c) in dp.iter().enumerate() {
                 q[i] += c * l0;
                 q[i + 1] += c * l1;
                 q[i + 2] += c * l2 * half;
+                q[i + 3] += c * l3 * sixth;
             }
             // only the terms that can reach degree 0 in the remaining n - 1 - k steps count
             q.truncate((n - k).min(q.len()));
@@ -53,12 +56,13 @@ fn chain_coefficients<T: Scalar>(lam: [T; 3], n: usize) -> Vec<Vec<T>> {
     a
 }
 
-/// Map a `tau`-jet to a `t`-jet given `lam = [lambda, lambda', lambda'']` at the same point.
+/// Map a `tau`-jet to a `t`-jet given `lam = [lambda, lambda', lambda'', lambda''']` at the
+/// same point.
 pub fn virtual_to_time<T: Scalar, V: FlatValue<T>, const N: usize>(
     y: &Jet<V, N>,
-    lam: [T; 3],
+    lam: [T; 4],
 ) -> Jet<V, N> {
-    let [l, l1, l2] = lam;
+    let [l, l1, l2, _] = lam;
     let mut d = [V::zero(); N];
     d[0] = y.d[0];
     if y.order >= 1 {
@@ -89,9 +93,9 @@ pub fn virtual_to_time<T: Scalar, V: FlatValue<T>, const N: usize>(
 /// virtual-domain boundary derivatives, Eqs. 25-28).
 pub fn time_to_virtual<T: Scalar, V: FlatValue<T>, const N: usize>(
     y: &Jet<V, N>,
-    lam: [T; 3],
+    lam: [T; 4],
 ) -> Jet<V, N> {
-    let [l, l1, l2] = lam;
+    let [l, l1, l2, _] = lam;
     let mut d = [V::zero(); N];
     d[0] = y.d[0];
     if y.order >= 1 {
@@ -141,7 +145,7 @@ mod tests {
             let tau_t = Dual3_64::new(tau0, l, l * l1, l * (l1 * l1 + l * l2));
             let comp = y(tau_t);
             let jet = Jet::new([y0, y1, y2, y3], 3);
-            let tj = virtual_to_time(&jet, [l, l1, l2]);
+            let tj = virtual_to_time(&jet, [l, l1, l2, 0.0]);
             for (k, (a, b)) in
                 tj.d.iter()
                     .zip([comp.re, comp.v1, comp.v2, comp.v3])
@@ -152,7 +156,7 @@ mod tests {
                     "order {k}: {a} vs {b}"
                 );
             }
-            let back = time_to_virtual(&tj, [l, l1, l2]);
+            let back = time_to_virtual(&tj, [l, l1, l2, 0.0]);
             for k in 0..4 {
                 assert!((back.d[k] - jet.d[k]).abs() < 1e-12 * (1.0 + jet.d[k].abs()));
             }
@@ -174,26 +178,33 @@ mod tests {
 
     /// Orders 4 and 5 (snap, crackle) against an exact Taylor-series composition: `tau(t)`
     /// solves `tau_t = lambda(tau)` as a series in `h = t - t0` (Picard iteration, exact to
-    /// the truncation for a quadratic `lambda`), and `y(tau(t))` is the composition of the
-    /// two series; its coefficients times `k!` are the time derivatives.
+    /// the truncation for a cubic `lambda`, whose `lambda'''` enters from the snap on), and
+    /// `y(tau(t))` is the composition of the two series; its coefficients times `k!` are
+    /// the time derivatives.
     #[test]
     fn high_orders_match_the_series_composition() {
         let n = 6;
-        let (c0, c1, c2) = (0.7f64, -0.4, 0.9);
+        let (c0, c1, c2, c3) = (0.7f64, -0.4, 0.9, 0.5);
         let fact = [1.0, 1.0, 2.0, 6.0, 24.0, 120.0];
         for &tau0 in &[0.0f64, 0.35, 1.0] {
             let lam = [
-                c0 + c1 * tau0 + c2 * tau0 * tau0,
-                c1 + 2.0 * c2 * tau0,
-                2.0 * c2,
+                c0 + c1 * tau0 + c2 * tau0 * tau0 + c3 * tau0.powi(3),
+                c1 + 2.0 * c2 * tau0 + 3.0 * c3 * tau0 * tau0,
+                2.0 * c2 + 6.0 * c3 * tau0,
+                6.0 * c3,
             ];
-            // u(h) = tau(t0 + h) - tau0: u' = lambda(tau0 + u) = lam0 + lam1 u + lam2/2 u^2
+            // u(h) = tau(t0 + h) - tau0:
+            // u' = lambda(tau0 + u) = lam0 + lam1 u + lam2/2 u^2 + lam3/6 u^3
             let mut u = vec![0.0; n];
             for _ in 0..n + 1 {
                 let u2 = mul(&u, &u, n);
+                let u3 = mul(&u2, &u, n);
                 let rhs: Vec<f64> = (0..n)
                     .map(|k| {
-                        (if k == 0 { lam[0] } else { 0.0 }) + lam[1] * u[k] + 0.5 * lam[2] * u2[k]
+                        (if k == 0 { lam[0] } else { 0.0 })
+                            + lam[1] * u[k]
+                            + 0.5 * lam[2] * u2[k]
+                            + lam[3] / 6.0 * u3[k]
                     })
                     .collect();
                 let mut next = vec![0.0; n];
@@ -246,7 +257,7 @@ mod tests {
         let tau0 = 0.4f64;
         let (l, l1, l2, _) = third_derivative(lambda, tau0);
         let (y0, y1, y2, y3) = third_derivative(y, tau0);
-        let tj = virtual_to_time(&Jet::new([y0, y1, y2, y3], 3), [l, l1, l2]);
+        let tj = virtual_to_time(&Jet::new([y0, y1, y2, y3], 3), [l, l1, l2, 0.0]);
         let printed = y2 * l * l + y1 * l1;
         assert!((printed - tj.d[2]).abs() > 1e-3);
     }

@@ -125,7 +125,7 @@ pub struct TransferCheck {
 
 impl TransferSolution {
     /// The speed law's `lambda` at `tau`.
-    fn lambda(&self, tau: f64) -> [f64; 3] {
+    fn lambda(&self, tau: f64) -> [f64; 4] {
         self.settings
             .plan
             .speed_law

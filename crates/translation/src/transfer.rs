@@ -7,7 +7,7 @@
 use crate::{match_boundary, EndPoint, PolynomialCurve};
 use flatness_core::problem::{FlatProblem, Hints};
 use flatness_core::time_map::virtual_to_time;
-use flatness_core::{CoreError, Quadratic, Scalar};
+use flatness_core::{CoreError, Scalar, SpeedProfile};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
@@ -230,7 +230,7 @@ impl TransferProblem {
     pub fn curve<T: Scalar>(
         &self,
         boundary: &[T],
-        law: &Quadratic<T>,
+        law: &SpeedProfile<T>,
     ) -> Result<PolynomialCurve<T, 3>, CoreError> {
         let per_end = self.orders_per_end();
         let k = per_end + 1;
@@ -257,7 +257,7 @@ impl TransferProblem {
         &self,
         curve: &PolynomialCurve<T, 3>,
         tau: f64,
-        lam: [T; 3],
+        lam: [T; 4],
     ) -> [Vector3<T>; 4] {
         let y = virtual_to_time(&curve.jet(T::cst(tau), 2), lam);
         let (r, v, a) = (y.d[0], y.d[1], y.d[2]);
@@ -297,7 +297,7 @@ impl FlatProblem for TransferProblem {
     fn curves<T: Scalar>(
         &self,
         boundary: &[T],
-        law: &Quadratic<T>,
+        law: &SpeedProfile<T>,
     ) -> Result<PolynomialCurve<T, 3>, CoreError> {
         self.curve(boundary, law)
     }
@@ -317,7 +317,7 @@ impl FlatProblem for TransferProblem {
         c: &PolynomialCurve<T, 3>,
         _p: &(),
         tau: f64,
-        lam: [T; 3],
+        lam: [T; 4],
         out: &mut [T],
     ) -> Result<(), CoreError> {
         let [r, _, _, f] = self.state(c, tau, lam);
@@ -334,7 +334,7 @@ impl FlatProblem for TransferProblem {
         c: &PolynomialCurve<T, 3>,
         _p: &(),
         tau: f64,
-        lam: [T; 3],
+        lam: [T; 4],
         out: &mut [T],
     ) -> Result<(), CoreError> {
         let f = self.state(c, tau, lam)[3];
@@ -347,7 +347,7 @@ impl FlatProblem for TransferProblem {
         c: &PolynomialCurve<T, 3>,
         _p: &(),
         tau: f64,
-        lam: [T; 3],
+        lam: [T; 4],
         slacks: &mut [T],
         controls: &mut [T],
     ) -> Result<(), CoreError> {

@@ -57,6 +57,35 @@ fn a_double_integrator_approaches_the_bang_bang_time() {
     assert!(tf[3] <= tf[1] * (1.0 + 1e-9));
 }
 
+/// The same line with the richer laws: within 0.5 % of the bang-bang time at order 5 (the
+/// path is a straight line, so the whole gap of the quadratic law is its timing), and never
+/// slower than the free quadratic, from whose plan the richer law starts.
+#[test]
+fn a_rich_speed_law_closes_the_double_integrators_gap() {
+    let bang = 2.0 * (10.0f64 * 100.0 / 0.1).sqrt();
+    let quadratic = line(5, SpeedLawKind::Eq36);
+    for law in [
+        SpeedLawKind::BSpline {
+            degree: 3,
+            pieces: 8,
+        },
+        SpeedLawKind::Bernstein { degree: 8 },
+    ] {
+        let t = line(5, law);
+        eprintln!("{law:?}: {t} ({:+.3} %)", 100.0 * (t / bang - 1.0));
+        assert!(t >= bang, "{law:?}: {t} below the bang-bang {bang}");
+        assert!(t <= quadratic * (1.0 + 1e-9), "{law:?}: {t} > {quadratic}");
+    }
+    let t = line(
+        5,
+        SpeedLawKind::BSpline {
+            degree: 3,
+            pieces: 8,
+        },
+    );
+    assert!(t <= 1.005 * bang, "order 5, cubic B-spline law: {t}");
+}
+
 fn rendezvous(keep_out: bool, norm: Option<f64>) -> Transfer {
     Transfer {
         mass: 100.0,

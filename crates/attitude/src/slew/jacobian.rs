@@ -62,7 +62,7 @@ impl SlewProblem {
             // (wider ends than the dispatch covers: the whole matching in N components)
             None => {
                 let (b, qd) = effective_duals::<N>(boundary, free, q);
-                self.curve(&b, &qd)
+                self.curve(&b, &qd.into())
             }
         }
     }
@@ -260,10 +260,10 @@ mod tests {
         full: &[T],
         tau: f64,
     ) -> [T; 3] {
-        let q = layout.law().quadratic(layout.law_params(full));
+        let q = layout.law().profile(layout.law_params(full));
         let curve = p.curve(layout.boundary(full), &q).unwrap();
         let jet = curve.jet_with_basis(&cumulative(p.order(), tau), 2);
-        let y = flatness_core::time_map::virtual_to_time(&jet, q.eval(T::cst(tau)));
+        let y = flatness_core::time_map::virtual_to_time(&jet, q.jet(T::cst(tau)));
         let r = crate::rigid_body::body_rates(&y);
         p.maneuver().body.torque(r.omega, r.alpha)
     }

@@ -11,7 +11,7 @@ use crate::{AttitudeError, Quat, QuatBezier};
 use flatness_core::problem::{FlatProblem, Hints};
 use flatness_core::rng::SplitMix64;
 use flatness_core::time_map::virtual_to_time;
-use flatness_core::{CoreError, Jet, Quadratic, Scalar};
+use flatness_core::{CoreError, Jet, Scalar, SpeedProfile};
 
 /// Rise time of the boundary jerk, as a fraction of the eigenaxis half-slew time.
 const JERK_RISE: f64 = 0.1;
@@ -93,7 +93,7 @@ impl SlewProblem {
     pub fn curve<T: Scalar>(
         &self,
         boundary: &[T],
-        law: &Quadratic<T>,
+        law: &SpeedProfile<T>,
     ) -> Result<QuatBezier<T>, AttitudeError> {
         let per_end = self.orders_per_end();
         let k = per_end + 1;
@@ -131,7 +131,7 @@ impl SlewProblem {
         &self,
         c: &SlewCurves<T>,
         basis: &[[f64; 4]],
-        lam: [T; 3],
+        lam: [T; 4],
     ) -> [T; 3] {
         torque_of_jet(&self.maneuver, c.prepared.jet2(basis), lam)
     }
@@ -154,7 +154,7 @@ pub(super) fn slack_rows<T: Scalar>(man: &Maneuver, t: [T; 3], out: &mut [T]) {
 }
 
 /// Torque from `[q, q', q'']` and `[lambda, lambda', lambda'']` (Eqs. 21-23 corrected).
-pub(super) fn torque_of_jet<T: Scalar>(m: &Maneuver, jet: [Quat<T>; 3], lam: [T; 3]) -> [T; 3] {
+pub(super) fn torque_of_jet<T: Scalar>(m: &Maneuver, jet: [Quat<T>; 3], lam: [T; 4]) -> [T; 3] {
     let zero = Quat::new(T::zero(), T::zero(), T::zero(), T::zero());
     let y = virtual_to_time(&Jet::new([jet[0], jet[1], jet[2], zero], 2), lam);
     let r = body_rates(&y);
@@ -179,7 +179,7 @@ impl FlatProblem for SlewProblem {
     fn curves<T: Scalar>(
         &self,
         boundary: &[T],
-        law: &Quadratic<T>,
+        law: &SpeedProfile<T>,
     ) -> Result<SlewCurves<T>, CoreError> {
         let curve = self.curve(boundary, law).map_err(core)?;
         let prepared = PreparedCurve::new(&curve, &self.identity);
@@ -203,7 +203,7 @@ impl FlatProblem for SlewProblem {
         c: &SlewCurves<T>,
         basis: &Vec<[f64; 4]>,
         _tau: f64,
-        lam: [T; 3],
+        lam: [T; 4],
         out: &mut [T],
     ) -> Result<(), CoreError> {
         slack_rows(&self.maneuver, self.torque(c, basis, lam), out);
@@ -219,7 +219,7 @@ impl FlatProblem for SlewProblem {
         c: &SlewCurves<T>,
         basis: &Vec<[f64; 4]>,
         _tau: f64,
-        lam: [T; 3],
+        lam: [T; 4],
         out: &mut [T],
     ) -> Result<(), CoreError> {
         out.copy_from_slice(&self.torque(c, basis, lam));
@@ -231,7 +231,7 @@ impl FlatProblem for SlewProblem {
         c: &SlewCurves<T>,
         basis: &Vec<[f64; 4]>,
         _tau: f64,
-        lam: [T; 3],
+        lam: [T; 4],
         slacks: &mut [T],
         controls: &mut [T],
     ) -> Result<(), CoreError> {

@@ -27,6 +27,7 @@ impl Layout {
         user_law: SpeedLawKind,
         pins: &[(usize, f64)],
     ) -> Result<Self, PlanError> {
+        user_law.validate().map_err(PlanError::Settings)?;
         let law = if user_law == SpeedLawKind::Eq20 {
             SpeedLawKind::Eq20Cone
         } else {
@@ -103,11 +104,11 @@ impl Layout {
     /// A full vector in the user's speed law from the optimiser's.
     pub fn to_user(&self, full: &[f64]) -> Vec<f64> {
         let nb = self.boundary_len;
-        let q = self.law.quadratic(&full[nb..]);
         let mut out = full[..nb].to_vec();
         let p = self
-            .user_law
-            .from_quadratic(q)
+            .law
+            .quadratic(&full[nb..])
+            .and_then(|q| self.user_law.from_quadratic(q))
             .unwrap_or_else(|| full[nb..].to_vec());
         out.extend(p);
         out
@@ -120,9 +121,11 @@ impl Layout {
         if full.len() != nb + self.user_law.n_params() {
             return None;
         }
-        let q = self.user_law.quadratic(&full[nb..]);
         let mut out = full[..nb].to_vec();
-        out.extend(self.law.from_quadratic(q)?);
+        match self.user_law.quadratic(&full[nb..]) {
+            Some(q) => out.extend(self.law.from_quadratic(q)?),
+            None => out.extend_from_slice(&full[nb..]),
+        }
         Some(out)
     }
 
@@ -137,7 +140,8 @@ impl Layout {
     }
 
     /// Variable bounds of the NLP: Eq. 20's `a..e` (and the cone's parameters) are bounded
-    /// below by 0 (the paper's sign conditions) in addition to the positivity rows.
+    /// below by 0 (the paper's sign conditions) in addition to the positivity rows; the
+    /// Bernstein and B-spline coefficients are kept positive by their rows alone.
     pub fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
         let nb = self.boundary_len;
         let mut lb = vec![f64::NEG_INFINITY; self.free.len()];

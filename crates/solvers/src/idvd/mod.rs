@@ -35,7 +35,7 @@
 //!
 //! ```
 //! use flatness_core::problem::{FlatProblem, Hints};
-//! use flatness_core::{CoreError, Quadratic, Scalar};
+//! use flatness_core::{CoreError, Scalar, SpeedProfile};
 //! use solvers::idvd::{plan, PlanSettings};
 //!
 //! /// A unit mass on a line from x = 0 to x = 1, at rest at both ends, |u| <= 1, along the
@@ -47,11 +47,11 @@
 //!     type Curves<T: Scalar> = ();
 //!     type Point = ();
 //!     fn boundary_len(&self) -> usize { 0 }
-//!     fn curves<T: Scalar>(&self, _b: &[T], _law: &Quadratic<T>) -> Result<(), CoreError> { Ok(()) }
+//!     fn curves<T: Scalar>(&self, _b: &[T], _law: &SpeedProfile<T>) -> Result<(), CoreError> { Ok(()) }
 //!     fn point(&self, _tau: f64) {}
 //!     fn n_series(&self) -> usize { 2 }
 //!     fn n_control_series(&self) -> usize { 2 }
-//!     fn slacks<T: Scalar>(&self, c: &(), p: &(), tau: f64, lam: [T; 3], out: &mut [T]) -> Result<(), CoreError> {
+//!     fn slacks<T: Scalar>(&self, c: &(), p: &(), tau: f64, lam: [T; 4], out: &mut [T]) -> Result<(), CoreError> {
 //!         let mut u = [T::zero()];
 //!         self.controls(c, p, tau, lam, &mut u)?;
 //!         out[0] = T::one() - u[0];
@@ -59,7 +59,7 @@
 //!         Ok(())
 //!     }
 //!     fn n_controls(&self) -> usize { 1 }
-//!     fn controls<T: Scalar>(&self, _c: &(), _p: &(), tau: f64, lam: [T; 3], out: &mut [T]) -> Result<(), CoreError> {
+//!     fn controls<T: Scalar>(&self, _c: &(), _p: &(), tau: f64, lam: [T; 4], out: &mut [T]) -> Result<(), CoreError> {
 //!         // u = x_tt = lambda^2 x'' + lambda lambda' x' (Eq. 21 corrected)
 //!         let (x1, x2) = (6.0 * tau - 6.0 * tau * tau, 6.0 - 12.0 * tau);
 //!         out[0] = lam[0] * lam[0] * T::cst(x2) + lam[0] * lam[1] * T::cst(x1);
@@ -248,10 +248,12 @@ pub struct Plan {
     pub taus: Vec<f64>,
     /// SQP iterations summed over all starts and rounds.
     pub iterations: usize,
-    /// Starts run.
+    /// Starts run (for a Bernstein or B-spline law, with those of the quadratic plan it
+    /// starts from).
     pub starts: usize,
     /// Index of the winning start (warm starts first, then the generated ones in the order of
-    /// [`starts()`]).
+    /// [`starts()`]; for a Bernstein or B-spline law, among the starts of its own run, whose
+    /// first is the embedded quadratic plan).
     pub best_start: usize,
     /// Exchange rounds of the continuous mode (0 in points mode).
     pub refinements: usize,
@@ -274,10 +276,10 @@ impl Plan {
         &self.full[..self.layout.boundary_len()]
     }
 
-    /// The speed law as a polynomial.
-    pub fn law(&self) -> flatness_core::Quadratic<f64> {
+    /// The speed law, ready to evaluate.
+    pub fn law(&self) -> flatness_core::SpeedProfile<f64> {
         self.layout
             .law()
-            .quadratic(self.layout.law_params(&self.full))
+            .profile(self.layout.law_params(&self.full))
     }
 }

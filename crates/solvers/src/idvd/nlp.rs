@@ -7,7 +7,7 @@ use super::Objective;
 use crate::collocation::legendre_gauss;
 use crate::{Gradient, Jacobian, LagrangianHessian, Nlp, NlpDims, Screening, SolverError};
 use flatness_core::problem::{effective_duals, FlatProblem, SlackJacobian};
-use flatness_core::{CoreError, Quadratic, Scalar, SpeedLaw};
+use flatness_core::{CoreError, Quadratic, Scalar, SpeedLaw, SpeedLawKind, SpeedProfile};
 use nalgebra::{Const, DMatrix, U1};
 use num_dual::{Derivative, Dual2SVec64, DualSVec64};
 
@@ -72,7 +72,7 @@ impl<M: FlatProblem> Derivatives for Duals<'_, M> {
     type Model = M;
     type Tangent<const N: usize> = (
         M::Curves<DualSVec64<N>>,
-        Quadratic<DualSVec64<N>>,
+        SpeedProfile<DualSVec64<N>>,
         Vec<DualSVec64<N>>,
     );
     fn model(&self) -> &M {
@@ -85,6 +85,7 @@ impl<M: FlatProblem> Derivatives for Duals<'_, M> {
         law: &Quadratic<f64>,
     ) -> Result<Self::Tangent<N>, CoreError> {
         let (b, q) = effective_duals::<N>(boundary, free, law);
+        let q = SpeedProfile::from(q);
         let c = self.0.curves(&b, &q)?;
         Ok((c, q, vec![DualSVec64::from(0.0); self.0.n_series()]))
     }
@@ -97,7 +98,7 @@ impl<M: FlatProblem> Derivatives for Duals<'_, M> {
         out: &mut [[f64; N]],
     ) {
         let (c, q, buf) = t;
-        let lam = q.eval(DualSVec64::from(tau));
+        let lam = q.jet(DualSVec64::from(tau));
         if self.0.slacks(c, point, tau, lam, buf).is_ok() {
             for (s, o) in out.iter_mut().enumerate() {
                 if series[s] {
@@ -155,13 +156,13 @@ const MOVING_TOL: f64 = 1e-9;
 pub(crate) struct DecisionCurves<'m, M: FlatProblem> {
     model: &'m M,
     curves: M::Curves<f64>,
-    q: Quadratic<f64>,
+    q: SpeedProfile<f64>,
 }
 
 impl<'m, M: FlatProblem> DecisionCurves<'m, M> {
     /// The curves of a full decision vector.
     pub fn new(model: &'m M, layout: &Layout, full: &[f64]) -> Result<Self, CoreError> {
-        let q = layout.law().quadratic(layout.law_params(full));
+        let q = layout.law().profile(layout.law_params(full));
         let curves = model.curves(layout.boundary(full), &q)?;
         Ok(Self { model, curves, q })
     }
@@ -169,7 +170,7 @@ impl<'m, M: FlatProblem> DecisionCurves<'m, M> {
     /// The slacks at `tau` with its precomputed point.
     pub fn slacks_at(&self, point: &M::Point, tau: f64, out: &mut [f64]) -> Result<(), CoreError> {
         self.model
-            .slacks(&self.curves, point, tau, self.q.eval(tau), out)
+            .slacks(&self.curves, point, tau, self.q.jet(tau), out)
     }
 
     /// The slacks at `tau` (NaN where the model is singular).
@@ -187,7 +188,7 @@ impl<'m, M: FlatProblem> DecisionCurves<'m, M> {
         out: &mut [f64],
     ) -> Result<(), CoreError> {
         self.model
-            .controls(&self.curves, point, tau, self.q.eval(tau), out)
+            .controls(&self.curves, point, tau, self.q.jet(tau), out)
     }
 
     /// The slacks and controls at `tau` with its precomputed point.
@@ -199,7 +200,7 @@ impl<'m, M: FlatProblem> DecisionCurves<'m, M> {
         controls: &mut [f64],
     ) -> Result<(), CoreError> {
         self.model
-            .slacks_and_controls(&self.curves, point, tau, self.q.eval(tau), slacks, controls)
+            .slacks_and_controls(&self.curves, point, tau, self.q.jet(tau), slacks, controls)
     }
 
     /// The smallest slack of a moving row's series on its interval: `(tau*, slack)`.
@@ -222,7 +223,7 @@ impl<'m, M: FlatProblem> DecisionCurves<'m, M> {
     }
 
     /// The speed law.
-    pub fn law(&self) -> &Quadratic<f64> {
+    pub fn law(&self) -> &SpeedProfile<f64> {
         &self.q
     }
 }
@@ -232,8 +233,9 @@ impl<'m, M: FlatProblem> DecisionCurves<'m, M> {
 /// positivity, over the free entries of the [`Layout`].
 ///
 /// Jacobians are taken over the *effective* variables -- the free boundary entries and the
-/// three polynomial coefficients of the speed law -- and mapped to the law's parameters by
-/// the constant coefficient map (all laws here are linear in `p`).
+/// law's effective coordinates (the three polynomial coefficients of a quadratic law, the
+/// parameters themselves of a Bernstein or B-spline law) -- and mapped to the law's
+/// parameters by the constant coefficient map (all laws here are linear in `p`).
 pub struct IdvdNlp<'a, D: Derivatives> {
     d: &'a D,
     layout: &'a Layout,
@@ -247,8 +249,10 @@ pub struct IdvdNlp<'a, D: Derivatives> {
     free_boundary: Vec<usize>,
     free_boundary_index: Vec<usize>,
     free_law: Vec<usize>,
-    /// `d(c0, c1, c2) / d(free law parameter)`.
-    coeff_map: Vec<[f64; 3]>,
+    /// `d(effective law coordinates) / d(free law parameter)`.
+    coeff_map: Vec<Vec<f64>>,
+    /// Number of effective law coordinates.
+    n_eff_law: usize,
     /// Screening threshold of the working set.
     screen: f64,
     moving: Vec<MovingRow>,
@@ -277,10 +281,17 @@ impl<'a, D: Derivatives> IdvdNlp<'a, D> {
                 free_law.push(k);
                 let mut e = vec![0.0; law.n_params()];
                 e[i - nb] = 1.0;
-                let q = law.quadratic(&e);
-                coeff_map.push([q.c0, q.c1, q.c2]);
+                coeff_map.push(match law.quadratic(&e) {
+                    Some(q) => vec![q.c0, q.c1, q.c2],
+                    None => e,
+                });
             }
         }
+        let n_eff_law = if law.is_quadratic() {
+            3
+        } else {
+            law.n_params()
+        };
         let effort_nodes = if matches!(objective, Objective::Time) {
             vec![]
         } else {
@@ -305,6 +316,7 @@ impl<'a, D: Derivatives> IdvdNlp<'a, D> {
             free_boundary_index,
             free_law,
             coeff_map,
+            n_eff_law,
             screen: 0.1,
             moving: vec![],
             moving_cache: None,
@@ -435,8 +447,11 @@ impl<'a, D: Derivatives> IdvdNlp<'a, D> {
                     j_in[(row, k)] = e[ei];
                 }
                 for (li, &k) in self.free_law.iter().enumerate() {
-                    let m = self.coeff_map[li];
-                    j_in[(row, k)] = e[n_free] * m[0] + e[n_free + 1] * m[1] + e[n_free + 2] * m[2];
+                    j_in[(row, k)] = self.coeff_map[li]
+                        .iter()
+                        .enumerate()
+                        .map(|(c, m)| e[n_free + c] * m)
+                        .sum();
                 }
             } else {
                 let e = eps(&law[r - np]);
@@ -455,7 +470,13 @@ impl<'a, D: Derivatives> IdvdNlp<'a, D> {
         moving_taus: &[f64],
     ) -> Result<(), SolverError> {
         let full = self.layout.full(x);
-        let q = self.layout.law().quadratic(self.layout.law_params(&full));
+        let q = self
+            .layout
+            .law()
+            .quadratic(self.layout.law_params(&full))
+            .ok_or_else(|| {
+                SolverError::Invalid("hand-written Jacobian of a non-quadratic law".into())
+            })?;
         let mut t = self
             .d
             .tangent::<N>(self.layout.boundary(&full), &self.free_boundary_index, &q)
@@ -488,11 +509,34 @@ impl<'a, D: Derivatives> IdvdNlp<'a, D> {
         rows: &[usize],
         j_in: &mut DMatrix<f64>,
     ) -> Result<(), SolverError> {
-        let n_dual = self.free_boundary.len() + 3;
         let taus = self.moving_taus(x)?;
         dispatch!(
-            n_dual.max(self.free_law.len()),
+            self.n_dual(),
             self.jacobian_duals_n::<N>(x, rows, j_in, &taus)
+        )
+    }
+
+    /// Number of effective variables (free boundary entries, effective law coordinates).
+    fn n_dual(&self) -> usize {
+        self.free_boundary.len() + self.n_eff_law
+    }
+
+    /// The boundary block and the speed law of a full vector with duals of type `T` seeded
+    /// (by `seed(value, component)`) at the effective variables.
+    fn effective<T: Scalar>(
+        &self,
+        full: &[f64],
+        seed: impl Fn(f64, usize) -> T,
+    ) -> (Vec<T>, SpeedProfile<T>) {
+        let nb = self.layout.boundary_len();
+        let mut b: Vec<T> = full[..nb].iter().map(|&v| T::cst(v)).collect();
+        for (e, &i) in self.free_boundary_index.iter().enumerate() {
+            b[i] = seed(full[i], e);
+        }
+        let nf = self.free_boundary.len();
+        (
+            b,
+            seeded_law(self.layout.law(), &full[nb..], |v, c| seed(v, nf + c)),
         )
     }
 
@@ -505,11 +549,10 @@ impl<'a, D: Derivatives> IdvdNlp<'a, D> {
     ) -> Result<(), SolverError> {
         let duals = Duals(self.model());
         let full = self.layout.full(x);
-        let q = self.layout.law().quadratic(self.layout.law_params(&full));
-        let mut t = duals
-            .tangent::<N>(self.layout.boundary(&full), &self.free_boundary_index, &q)
-            .map_err(Self::invalid)?;
         let model = self.model();
+        let (b, q) = self.effective(&full, seed::<N>);
+        let c = model.curves(&b, &q).map_err(Self::invalid)?;
+        let mut t = (c, q, vec![DualSVec64::from(0.0); model.n_series()]);
         self.fill_jacobian::<N>(
             &full,
             rows,
@@ -530,13 +573,13 @@ impl<'a, D: Derivatives> IdvdNlp<'a, D> {
     fn effort<T: Scalar>(
         &self,
         curves: &<D::Model as FlatProblem>::Curves<T>,
-        q: &Quadratic<T>,
+        q: &SpeedProfile<T>,
     ) -> Result<T, CoreError> {
         let model = self.model();
         let mut u = vec![T::zero(); model.n_controls()];
         let mut sum = T::zero();
         for (&(tau, w), p) in self.effort_nodes.iter().zip(&self.effort_points) {
-            let lam = q.eval(T::cst(tau));
+            let lam = q.jet(T::cst(tau));
             model.controls(curves, p, tau, lam, &mut u)?;
             let uu = u.iter().fold(T::zero(), |a, &v| a + v * v);
             sum += uu * lam[0].recip() * T::cst(w);
@@ -548,9 +591,9 @@ impl<'a, D: Derivatives> IdvdNlp<'a, D> {
     fn objective_of<T: Scalar>(
         &self,
         curves: Option<&<D::Model as FlatProblem>::Curves<T>>,
-        q: &Quadratic<T>,
+        q: &SpeedProfile<T>,
     ) -> Result<T, CoreError> {
-        let tf = q.time(T::one());
+        let tf = q.final_time();
         let effort = |c: Option<&<D::Model as FlatProblem>::Curves<T>>| match c {
             Some(c) => self.effort(c, q),
             None => Err(CoreError::NotFinite("effort without curves")),
@@ -566,13 +609,8 @@ impl<'a, D: Derivatives> IdvdNlp<'a, D> {
 
     fn gradient_n<const N: usize>(&self, x: &[f64], g: &mut [f64]) -> Result<(), SolverError> {
         let full = self.layout.full(x);
-        let nb = self.layout.boundary_len();
         let n_free = self.free_boundary.len();
-        let (b, qd) = effective_duals::<N>(
-            self.layout.boundary(&full),
-            &self.free_boundary_index,
-            &self.layout.law().quadratic(&full[nb..]),
-        );
+        let (b, qd) = self.effective(&full, seed::<N>);
         let curves = match self.objective {
             Objective::Time => None,
             _ => Some(self.model().curves(&b, &qd).map_err(Self::invalid)?),
@@ -586,8 +624,11 @@ impl<'a, D: Derivatives> IdvdNlp<'a, D> {
             g[k] = e[ei];
         }
         for (li, &k) in self.free_law.iter().enumerate() {
-            let m = self.coeff_map[li];
-            g[k] = e[n_free] * m[0] + e[n_free + 1] * m[1] + e[n_free + 2] * m[2];
+            g[k] = self.coeff_map[li]
+                .iter()
+                .enumerate()
+                .map(|(c, m)| e[n_free + c] * m)
+                .sum();
         }
         Ok(())
     }
@@ -603,10 +644,9 @@ impl<'a, D: Derivatives> IdvdNlp<'a, D> {
         h: &mut DMatrix<f64>,
         moving_taus: &[f64],
     ) -> Result<bool, SolverError> {
-        let nb = self.layout.boundary_len();
         let full = self.layout.full(x);
         let n_free = self.free_boundary.len();
-        let n_dual = n_free + 3;
+        let n_dual = self.n_dual();
         let sd = |v: f64, i: usize| {
             Dual2SVec64::<N>::new(
                 v,
@@ -614,17 +654,7 @@ impl<'a, D: Derivatives> IdvdNlp<'a, D> {
                 Derivative::none(),
             )
         };
-        let mut boundary: Vec<Dual2SVec64<N>> =
-            full[..nb].iter().map(|&v| Dual2SVec64::from(v)).collect();
-        for (e, &i) in self.free_boundary_index.iter().enumerate() {
-            boundary[i] = sd(full[i], e);
-        }
-        let q = self.layout.law().quadratic(&full[nb..]);
-        let qd = Quadratic {
-            c0: sd(q.c0, n_free),
-            c1: sd(q.c1, n_free + 1),
-            c2: sd(q.c2, n_free + 2),
-        };
+        let (boundary, qd) = self.effective(&full, sd);
         let hess = |d: &Dual2SVec64<N>| d.v2.unwrap_generic(Const::<N>, Const::<N>);
         let np = self.n_point_rows();
         let active: Vec<usize> = (0..y_in.len()).filter(|&r| y_in[r] != 0.0).collect();
@@ -641,7 +671,7 @@ impl<'a, D: Derivatives> IdvdNlp<'a, D> {
             .map_err(Self::invalid)?;
         let mut he = hess(&f) * sigma;
         if let (Objective::Effort { tf }, Some(&y)) = (self.objective, y_eq.first()) {
-            he -= hess(&qd.time(Dual2SVec64::from(1.0))) * (y / tf);
+            he -= hess(&qd.final_time()) * (y / tf);
         }
         // moving rows: the partial Hessian at tau* (the coupling through tau*(x) is left out)
         if let Some(curves) = &curves {
@@ -654,7 +684,7 @@ impl<'a, D: Derivatives> IdvdNlp<'a, D> {
                         Some(&t) => t,
                         None => moving_taus[j - self.taus.len()],
                     };
-                    let lam = qd.eval(Dual2SVec64::from(tau));
+                    let lam = qd.jet(Dual2SVec64::from(tau));
                     let res = match self.points.get(j) {
                         Some(p) => model.slacks(curves, p, tau, lam, &mut s),
                         None => model.slacks(curves, &model.point(tau), tau, lam, &mut s),
@@ -665,7 +695,13 @@ impl<'a, D: Derivatives> IdvdNlp<'a, D> {
                 he -= hess(&s[series]) * y_in[r];
             }
         }
-        if let Some(p) = self.layout.law().params_of_quadratic(&qd) {
+        let law_kind = self.layout.law();
+        if !law_kind.is_quadratic() {
+            // the rows of the Bernstein and B-spline laws are their (linear) coefficients
+        } else if let Some(p) = qd
+            .as_quadratic()
+            .and_then(|q| law_kind.params_of_quadratic(q))
+        {
             let law = self.law_rows(&p);
             for &r in active.iter().filter(|&&r| r >= np) {
                 he -= hess(&law[r - np]) * y_in[r];
@@ -680,8 +716,8 @@ impl<'a, D: Derivatives> IdvdNlp<'a, D> {
             m[(ei, k)] = 1.0;
         }
         for (li, &k) in self.free_law.iter().enumerate() {
-            for c in 0..3 {
-                m[(n_free + c, k)] = self.coeff_map[li][c];
+            for (c, &v) in self.coeff_map[li].iter().enumerate() {
+                m[(n_free + c, k)] = v;
             }
         }
         let he = DMatrix::from_fn(n_dual, n_dual, |i, j| he[(i, j)]);
@@ -699,6 +735,28 @@ impl<'a, D: Derivatives> IdvdNlp<'a, D> {
             *gi = ei / target;
         }
         tf.re / target - 1.0
+    }
+}
+
+/// The speed law of the parameters `p` with its effective coordinates seeded by
+/// `seed(value, coordinate)`: `c0, c1, c2` of a quadratic law, the parameters themselves
+/// otherwise.
+pub(crate) fn seeded_law<T: Scalar>(
+    law: SpeedLawKind,
+    p: &[f64],
+    seed: impl Fn(f64, usize) -> T,
+) -> SpeedProfile<T> {
+    match law.quadratic(p) {
+        Some(q) => Quadratic {
+            c0: seed(q.c0, 0),
+            c1: seed(q.c1, 1),
+            c2: seed(q.c2, 2),
+        }
+        .into(),
+        None => {
+            let pd: Vec<T> = p.iter().enumerate().map(|(i, &v)| seed(v, i)).collect();
+            law.profile(&pd)
+        }
     }
 }
 
@@ -747,7 +805,8 @@ impl<D: Derivatives> Nlp for IdvdNlp<'_, D> {
         let ns = self.n_series;
         c_in[np..].copy_from_slice(&law);
         // outside the admissible speed laws the curves are undefined
-        if self.layout.law().min_on_unit(p).0 <= 0.0 {
+        let q = self.layout.law().profile(p);
+        if q.min_on_unit().0 <= 0.0 {
             return Err(SolverError::Invalid("speed law not positive".into()));
         }
         let d = self.d;
@@ -769,7 +828,7 @@ impl<D: Derivatives> Nlp for IdvdNlp<'_, D> {
             }
             self.moving_cache = Some((x.to_vec(), minima.iter().map(|m| m.0).collect()));
         }
-        let tf = self.layout.law().final_time(p);
+        let tf = q.final_time();
         if let Objective::Effort { tf: target } = self.objective {
             c_eq[0] = tf / target - 1.0;
         }
@@ -795,10 +854,7 @@ impl<D: Derivatives> Gradient for IdvdNlp<'_, D> {
                 dispatch!(x.len(), self.time_gradient_n::<N>(x, g));
                 Ok(())
             }
-            _ => {
-                let n_dual = self.free_boundary.len() + 3;
-                dispatch!(n_dual, self.gradient_n::<N>(x, g))
-            }
+            _ => dispatch!(self.n_dual(), self.gradient_n::<N>(x, g)),
         }
     }
 }
@@ -818,12 +874,16 @@ impl<D: Derivatives> Jacobian for IdvdNlp<'_, D> {
                 j_eq[(0, c)] = *v;
             }
         }
-        let n_dual = self.free_boundary.len() + 3;
         let taus = self.moving_taus(x)?;
-        dispatch!(
-            n_dual.max(self.free_law.len()),
-            self.jacobian_n::<N>(x, rows, j_in, &taus)
-        )
+        if self.layout.law().is_quadratic() {
+            dispatch!(self.n_dual(), self.jacobian_n::<N>(x, rows, j_in, &taus))
+        } else {
+            // (hand-written Jacobians know the quadratic laws only)
+            dispatch!(
+                self.n_dual(),
+                self.jacobian_duals_n::<N>(x, rows, j_in, &taus)
+            )
+        }
     }
 }
 
@@ -836,9 +896,11 @@ impl<D: Derivatives> LagrangianHessian for IdvdNlp<'_, D> {
         y_in: &[f64],
         h: &mut DMatrix<f64>,
     ) -> Result<bool, SolverError> {
-        let n_dual = self.free_boundary.len() + 3;
         let taus = self.moving_taus(x)?;
-        dispatch!(n_dual, self.hessian_n::<N>(x, sigma, y_eq, y_in, h, &taus))
+        dispatch!(
+            self.n_dual(),
+            self.hessian_n::<N>(x, sigma, y_eq, y_in, h, &taus)
+        )
     }
 }
 

@@ -9,7 +9,7 @@ use super::{Feasibility, Objective, Plan, PlanError, PlanSettings, QpBackend};
 use crate::{ClarabelQp, PenaltyRule, Scaled, Sqp, SqpProblem, SqpSettings, SqpStatus};
 use flatness_core::problem::{FlatProblem, SlackJacobian};
 use flatness_core::trajectory::linspace;
-use flatness_core::SpeedLaw;
+use flatness_core::{SpeedLaw, SpeedLawKind};
 use std::sync::OnceLock;
 
 /// Evaluation points of the exploration stage.
@@ -226,7 +226,44 @@ fn check(model_boundary: usize, s: &PlanSettings, layout: &Layout) -> Result<(),
     }
 }
 
+/// A plan in the user's law. A Bernstein or B-spline law (which contains every positive
+/// quadratic) is started from the converged free quadratic (Eq. 36) of the same problem,
+/// embedded exactly ([`SpeedLawKind::from_quadratic`]), together with one generated start:
+/// the multi-start's exploration of the curve's branches is done once, with the cheap law.
 fn run<D: Derivatives>(d: &D, s: &PlanSettings) -> Result<Plan, PlanError> {
+    if s.speed_law.is_quadratic() {
+        return run_law(d, s);
+    }
+    Layout::new(d.model().boundary_len(), s.speed_law, &s.pins)?;
+    let base = run_law(
+        d,
+        &PlanSettings {
+            speed_law: SpeedLawKind::Eq36,
+            warm_starts: vec![],
+            ..s.clone()
+        },
+    )?;
+    let mut rich = PlanSettings {
+        starts: 1,
+        polish: 2,
+        ..s.clone()
+    };
+    let nb = base.layout.boundary_len();
+    let embedded = SpeedLawKind::Eq36
+        .quadratic(&base.decision[nb..])
+        .and_then(|q| s.speed_law.from_quadratic(q));
+    if let Some(p) = embedded {
+        let mut w = base.decision[..nb].to_vec();
+        w.extend(p);
+        rich.warm_starts.insert(0, w);
+    }
+    let mut p = run_law(d, &rich)?;
+    p.iterations += base.iterations;
+    p.starts += base.starts;
+    Ok(p)
+}
+
+fn run_law<D: Derivatives>(d: &D, s: &PlanSettings) -> Result<Plan, PlanError> {
     let model = d.model();
     let layout = Layout::new(model.boundary_len(), s.speed_law, &s.pins)?;
     check(model.boundary_len(), s, &layout)?;

@@ -94,7 +94,7 @@ impl SlackJacobian for DockingProblem {
     ) -> Result<DockingTangent<N>, CoreError> {
         let (b, q) = effective_duals::<N>(boundary, free, law);
         let nf = free.len();
-        let curves = self.curves_of(&b, &q)?;
+        let curves = self.curves_of(&b, &q.into())?;
         let omega: Vec<[f64; 3]> = curves
             .attitude
             .omega()
@@ -139,8 +139,8 @@ impl SlackJacobian for DockingProblem {
         let jet = t.attitude.prepare(basis, &mut t.scratch);
         let p = t.position.jet(tau, 2);
         let (r, r1, r2) = (p.d[0], p.d[1], p.d[2]);
-        let lam = t.law.eval(tau);
-        let [l, l1, _] = lam;
+        let lam = t.law.jet(tau);
+        let [l, l1, _, _] = lam;
         // the time and its derivatives with respect to the law's coefficients
         let (time, dtime) = if d.frame_rotation {
             let l = &t.law;

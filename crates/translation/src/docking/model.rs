@@ -12,7 +12,7 @@ use attitude::prepared::PreparedCurve;
 use attitude::{body_rates, Quat, QuatBezier};
 use flatness_core::problem::{FlatProblem, Hints};
 use flatness_core::time_map::virtual_to_time;
-use flatness_core::{CoreError, Quadratic, Scalar};
+use flatness_core::{CoreError, Scalar, SpeedProfile};
 use nalgebra::Vector3;
 
 /// The chaser's curves of one decision vector.
@@ -24,7 +24,7 @@ pub struct DockingCurves<T: Scalar> {
     /// Centre of mass in the CW frame, m.
     pub position: PolynomialCurve<T, 3>,
     /// The speed law (the time at `tau` turns the CW frame with `frame_rotation`).
-    pub law: Quadratic<T>,
+    pub law: SpeedProfile<T>,
 }
 
 /// The docking of [`Docking`] with curves of odd order `n` for both outputs.
@@ -203,7 +203,7 @@ impl DockingProblem {
     pub fn curves_of<T: Scalar>(
         &self,
         b: &[T],
-        law: &Quadratic<T>,
+        law: &SpeedProfile<T>,
     ) -> Result<DockingCurves<T>, CoreError> {
         let d = &self.docking;
         let per = self.orders_per_end();
@@ -259,7 +259,7 @@ impl DockingProblem {
             attitude,
             prepared,
             position,
-            law: *law,
+            law: law.clone(),
         })
     }
 
@@ -270,7 +270,7 @@ impl DockingProblem {
         c: &DockingCurves<T>,
         basis: &[[f64; 4]],
         tau: f64,
-        lam: [T; 3],
+        lam: [T; 4],
     ) -> (Quat<T>, [T; 3], [T; 3], [T; 3], [T; 3], [T; 3]) {
         let attitude = c.prepared.jet2(basis);
         let p = c.position.jet(T::cst(tau), 2);
@@ -291,7 +291,7 @@ impl DockingProblem {
         &self,
         attitude: [Quat<T>; 3],
         position: [Vector3<T>; 3],
-        lam: [T; 3],
+        lam: [T; 4],
         time: T,
     ) -> (Quat<T>, [T; 3], [T; 3], [T; 3], [T; 3], [T; 3]) {
         let d = &self.docking;
@@ -366,7 +366,7 @@ impl FlatProblem for DockingProblem {
     fn curves<T: Scalar>(
         &self,
         b: &[T],
-        law: &Quadratic<T>,
+        law: &SpeedProfile<T>,
     ) -> Result<DockingCurves<T>, CoreError> {
         self.curves_of(b, law)
     }
@@ -390,7 +390,7 @@ impl FlatProblem for DockingProblem {
         c: &DockingCurves<T>,
         basis: &Vec<[f64; 4]>,
         tau: f64,
-        lam: [T; 3],
+        lam: [T; 4],
         out: &mut [T],
     ) -> Result<(), CoreError> {
         let mut u = [T::zero(); 6];
@@ -406,7 +406,7 @@ impl FlatProblem for DockingProblem {
         c: &DockingCurves<T>,
         basis: &Vec<[f64; 4]>,
         tau: f64,
-        lam: [T; 3],
+        lam: [T; 4],
         out: &mut [T],
     ) -> Result<(), CoreError> {
         let (_, _, _, _, f, t) = self.state(c, basis, tau, lam);
@@ -420,7 +420,7 @@ impl FlatProblem for DockingProblem {
         c: &DockingCurves<T>,
         basis: &Vec<[f64; 4]>,
         tau: f64,
-        lam: [T; 3],
+        lam: [T; 4],
         slacks: &mut [T],
         controls: &mut [T],
     ) -> Result<(), CoreError> {

@@ -10,7 +10,7 @@ use flatness_core::integrate::{integrate, Tolerances};
 use flatness_core::problem::FlatProblem;
 use flatness_core::time_map::virtual_to_time;
 use flatness_core::trajectory::linspace;
-use flatness_core::{Quadratic, Trajectory};
+use flatness_core::{SpeedProfile, Trajectory};
 use serde::Serialize;
 use solvers::idvd::{plan_with_jacobian, Feasibility, PlanSettings};
 use solvers::OptimalControlProblem;
@@ -67,7 +67,7 @@ pub struct DockingSolution {
     /// Full decision vector `[boundary block, speed-law parameters]` (the user's law).
     pub decision: Vec<f64>,
     /// The speed law.
-    pub law: Quadratic<f64>,
+    pub law: SpeedProfile<f64>,
     /// The chaser's curves.
     pub curves: DockingCurves<f64>,
     /// Evaluation points of the final solve.
@@ -213,8 +213,8 @@ fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
 }
 
 impl DockingSolution {
-    fn lambda(&self, tau: f64) -> [f64; 3] {
-        self.law.eval(tau.clamp(0.0, 1.0))
+    fn lambda(&self, tau: f64) -> [f64; 4] {
+        self.law.jet(tau.clamp(0.0, 1.0))
     }
 
     /// The decision vector of the same docking at the higher odd `order`, whose curves match
@@ -231,7 +231,7 @@ impl DockingSolution {
         for tau in [0.0, 1.0] {
             // the curves' tau-jets in time (the inverse of the map of Eqs. 25-28), the body
             // rate and its derivatives from the quaternion jet (Eq. 22 and its derivative)
-            let lam = self.law.eval(tau);
+            let lam = self.law.jet(tau);
             let q = virtual_to_time(&self.curves.attitude.jet(tau, 3), lam);
             let r = virtual_to_time(&self.curves.position.jet(tau, 3), lam);
             let rates = body_rates(&q);
@@ -451,7 +451,7 @@ mod tests {
         let mut worst_q: f64 = 0.0;
         for i in 0..=100 {
             let tau = i as f64 / 100.0;
-            let lam = law.eval(tau);
+            let lam = law.jet(tau);
             let (q5, _, r5, ..) = low
                 .problem
                 .state(&low.curves, &low.problem.point(tau), tau, lam);
@@ -468,7 +468,7 @@ mod tests {
         assert!(worst_q < 10.0, "attitude differs by {worst_q} deg");
         // at both ends: the body rate, angular acceleration and jerk of the lower curve
         for tau in [0.0, 1.0] {
-            let lam = law.eval(tau);
+            let lam = law.jet(tau);
             let a = body_rates(&virtual_to_time(&low.curves.attitude.jet(tau, 3), lam));
             let b = body_rates(&virtual_to_time(&curves.attitude.jet(tau, 3), lam));
             // (relative to each derivative's largest component)
