@@ -59,6 +59,38 @@ fn the_literature_case_docks_in_full_mode() {
     assert!(sol.tf > 2.0 * (8.0f64 / 1e-3).sqrt(), "t_f {}", sol.tf);
 }
 
+/// A cubic B-spline speed law in both modes: docks (flown forward) and never later than the
+/// free quadratic it starts from.
+#[test]
+fn a_b_spline_speed_law_docks_no_later_than_the_quadratic() {
+    use flatness_core::SpeedLawKind;
+    for mode in [
+        full(),
+        DockingMode::Port {
+            q_dock: full().q_dock(),
+        },
+    ] {
+        let d = Docking::literature(mode);
+        let with = |speed_law| {
+            let mut s = settings(5, 25);
+            s.plan.speed_law = speed_law;
+            solve(&d, &s).unwrap()
+        };
+        let quadratic = with(SpeedLawKind::Eq36);
+        let rich = with(SpeedLawKind::BSpline {
+            degree: 3,
+            pieces: 8,
+        });
+        assert_docks(&d, &rich);
+        assert!(
+            rich.tf <= quadratic.tf * (1.0 + 1e-9),
+            "{} > {}",
+            rich.tf,
+            quadratic.tf
+        );
+    }
+}
+
 #[test]
 fn the_port_mode_docks_no_later_than_the_full_mode() {
     let s = settings(5, 25);

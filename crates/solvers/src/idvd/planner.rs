@@ -251,15 +251,37 @@ fn run<D: Derivatives>(d: &D, s: &PlanSettings) -> Result<Plan, PlanError> {
     let nb = base.layout.boundary_len();
     let embedded = SpeedLawKind::Eq36
         .quadratic(&base.decision[nb..])
-        .and_then(|q| s.speed_law.from_quadratic(q));
-    if let Some(p) = embedded {
-        let mut w = base.decision[..nb].to_vec();
-        w.extend(p);
-        rich.warm_starts.insert(0, w);
+        .and_then(|q| s.speed_law.from_quadratic(q))
+        .map(|p| {
+            let mut w = base.decision[..nb].to_vec();
+            w.extend(p);
+            w
+        });
+    if let Some(w) = &embedded {
+        rich.warm_starts.insert(0, w.clone());
     }
     let mut p = run_law(d, &rich)?;
     p.iterations += base.iterations;
     p.starts += base.starts;
+    // A richer law never does worse: when its own solve ends above the converged quadratic
+    // plan, or does not converge, the quadratic plan is returned in the richer law (the
+    // same trajectory to rounding: the embedding is exact), with the quadratic solve's
+    // status and checks.
+    let worse = !p.status.is_converged() || p.tf > base.tf * (1.0 + 1e-12);
+    if let (true, true, Some(w)) = (worse, base.status.is_converged(), embedded) {
+        let layout = Layout::new(d.model().boundary_len(), s.speed_law, &s.pins)?;
+        if let Some(full) = layout.from_user(&w) {
+            return Ok(Plan {
+                decision: w,
+                full,
+                layout,
+                iterations: p.iterations,
+                starts: p.starts,
+                best_start: 0,
+                ..base
+            });
+        }
+    }
     Ok(p)
 }
 
