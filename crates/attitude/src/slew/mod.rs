@@ -222,6 +222,24 @@ pub struct SlewSolution {
 }
 
 impl SlewSolution {
+    /// The decision vector of the same slew at the higher odd `order`: per end the body-rate
+    /// derivatives this plan's block holds (its curve's, exactly), the higher ones zero, and
+    /// the speed law as it is. The raised curve meets the same end conditions to this
+    /// plan's order and stays close to it in between (the cumulative form has no exact
+    /// degree elevation: its exponentials do not commute).
+    pub fn raised(&self, order: usize) -> Vec<f64> {
+        let per = (self.settings.order - 1) / 2 - 1;
+        let per_new = (order.max(self.settings.order) - 1) / 2 - 1;
+        let nb = 6 * per;
+        let mut x = Vec::with_capacity(6 * per_new + self.speed_params.len());
+        for end in 0..2 {
+            x.extend(&self.decision[end * 3 * per..(end + 1) * 3 * per]);
+            x.extend(std::iter::repeat_n(0.0, 3 * (per_new - per)));
+        }
+        x.extend(&self.decision[nb..]);
+        x
+    }
+
     /// Sample the trajectory at `taus`.
     pub fn trajectory_at(&self, taus: &[f64]) -> Result<Trajectory, AttitudeError> {
         Ok(sample(
@@ -323,11 +341,55 @@ fn check_pins(m: &Maneuver, s: &SlewSettings, per_end: usize) -> Result<(), Atti
     Ok(())
 }
 
+/// From this order on, a slew is started from the converged plan of order `n - 2`
+/// ([`SlewSolution::raised`]), and the multi-start that finds the maneuver's branch runs at
+/// the lower order only: the generated starts of orders 9 and above converge slowly or not at
+/// all (order 13 on Table 2: 3038 SQP iterations over 50 s; order 15: none within the limit).
+pub const LADDER_FROM: usize = 9;
+
 /// Plan a time-optimal IDVD slew.
+///
+/// Orders from [`LADDER_FROM`] on are planned up a ladder: the order `n - 2` plan (itself on
+/// the ladder) raised to order `n` is the first start, with the constant-speed start beside
+/// it; when the lower order does not converge, order `n` runs the full multi-start.
 pub fn solve(m: &Maneuver, s: &SlewSettings) -> Result<SlewSolution, AttitudeError> {
     let problem = SlewProblem::new(m, s.order)?;
     check_pins(m, s, problem.orders_per_end())?;
-    let plan = plan_with_jacobian(&problem, &s.plan_settings(&problem))?;
+    let mut settings = s.plan_settings(&problem);
+    let mut lower_iterations = 0;
+    let mut lower_starts = 0;
+    if s.order >= LADDER_FROM {
+        let lower_per_end = problem.orders_per_end() - 1;
+        let lower = solve(
+            m,
+            &SlewSettings {
+                order: s.order - 2,
+                // (the user's warm starts are entries of the order-n block)
+                warm_starts: vec![],
+                pins: s
+                    .pins
+                    .iter()
+                    .filter(|p| p.derivative <= lower_per_end)
+                    .copied()
+                    .collect(),
+                ..s.clone()
+            },
+        );
+        if let Some(lower) = lower.ok().filter(|l| l.status.is_converged()) {
+            lower_iterations = lower.iterations;
+            lower_starts = lower.starts;
+            let mut x = lower.raised(s.order);
+            for pin in &s.pins {
+                for axis in 0..3 {
+                    x[problem.boundary_index(pin.at_end, pin.derivative, axis)] = pin.value[axis];
+                }
+            }
+            settings.warm_starts.insert(0, x);
+            settings.starts = 1;
+            settings.polish = 2;
+        }
+    }
+    let plan = plan_with_jacobian(&problem, &settings)?;
     let curve = problem.curve(plan.boundary(), &plan.law())?;
     let speed_params = plan.speed_params().to_vec();
     let three = |v: &[f64]| [v[0], v[1], v[2]];
@@ -336,8 +398,8 @@ pub fn solve(m: &Maneuver, s: &SlewSettings) -> Result<SlewSolution, AttitudeErr
         tf: plan.tf,
         speed_params,
         curve,
-        iterations: plan.iterations,
-        starts: plan.starts,
+        iterations: plan.iterations + lower_iterations,
+        starts: plan.starts + lower_starts,
         best_start: plan.best_start,
         refinements: plan.refinements,
         max_abs_torque_nodes: three(&plan.max_abs_controls_nodes),
