@@ -5,8 +5,8 @@ use super::solve::{
     failed, median, timed, Check, DockingReport, LawSummary, Outcome, Rows, SolveOptions, Summary,
 };
 use super::spec::{
-    body, inertia, mass_and_force, planner_keys, reference_settings_with, PsDefaults,
-    MAX_MEAN_MOTION, MAX_RATE, TIME_SCALE,
+    body, inertia, mass_and_force, planner_keys, reference_settings_with, NearOptimal, PsDefaults,
+    MAX_MEAN_MOTION, MAX_RATE, PRESET_LAW, TIME_SCALE,
 };
 use super::CliError;
 use attitude::Quat;
@@ -47,6 +47,7 @@ const CHASER_KEYS: &[&str] = &[
 const TARGET_KEYS: &[&str] = &["inertia", "q0", "w0", "port"];
 const DOCKING_KEYS: &[&str] = &["mode", "q_dock", "keep_out_radius", "frame_rotation"];
 const IDVD_KEYS: &[&str] = &[
+    "preset",
     "order",
     "points",
     "speed_law",
@@ -270,7 +271,14 @@ pub fn docking_spec(top: &Section) -> Result<DockingSpec, SpecError> {
         }
         None
     };
-    let k = planner_keys(&m, MAX_ORDER)?;
+    let k = planner_keys(
+        &m,
+        MAX_ORDER,
+        NearOptimal {
+            order: 7,
+            speed_law: PRESET_LAW,
+        },
+    )?;
     let problem =
         DockingProblem::new(&docking, k.order, 1.0).map_err(|e| err("method.order", e))?;
     let tf = 1.0 / problem.hints().speed;

@@ -112,6 +112,7 @@ const BODY_KEYS: &[&str] = &["inertia", "torque_max", "torque_min"];
 const BOUNDARY_KEYS: &[&str] = &["q0", "qf", "w0", "wf"];
 /// The keys of the IDVD planner (also the warm start of the pseudospectral solve).
 const IDVD_KEYS: &[&str] = &[
+    "preset",
     "order",
     "points",
     "speed_law",
@@ -403,11 +404,34 @@ pub(super) struct PlannerKeys {
     pub(super) plan: PlanSettings,
 }
 
-pub(super) fn planner_keys(m: &Section, max_order: usize) -> Result<PlannerKeys, SpecError> {
+/// What `preset = "near-optimal"` sets for one model (explicit keys override it): the order
+/// and speed law measured closest to the optimum at sub-second to second solve times
+/// (`docs/speed_laws.md`). `preset = "fast"` is the defaults: order 5, Eq. 20.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct NearOptimal {
+    pub(super) order: usize,
+    pub(super) speed_law: SpeedLawKind,
+}
+
+/// The cubic B-spline law on 8 pieces, the rich law of the presets.
+pub(super) const PRESET_LAW: SpeedLawKind = SpeedLawKind::BSpline {
+    degree: 3,
+    pieces: 8,
+};
+
+pub(super) fn planner_keys(
+    m: &Section,
+    max_order: usize,
+    near: NearOptimal,
+) -> Result<PlannerKeys, SpecError> {
     let d = PlanSettings::default();
-    let speed_law = speed_law_keys(m, d.speed_law)?;
+    let (default_order, default_law) = match m.choice("preset", &["fast", "near-optimal"])? {
+        Some("near-optimal") => (near.order, near.speed_law),
+        _ => (5, d.speed_law),
+    };
+    let speed_law = speed_law_keys(m, default_law)?;
     let order = match m.integer("order", i64::MIN, i64::MAX)? {
-        None => 5,
+        None => default_order,
         Some(o) if o < 3 || o % 2 == 0 || o > max_order as i64 => {
             return Err(err(
                 &m.key("order"),
@@ -567,7 +591,14 @@ pub(super) fn speed_law_keys(
 
 /// The IDVD keys of `[method]`.
 fn slew_settings(m: &Section, man: &Maneuver) -> Result<SlewSettings, SpecError> {
-    let k = planner_keys(m, MAX_ORDER)?;
+    let k = planner_keys(
+        m,
+        MAX_ORDER,
+        NearOptimal {
+            order: 9,
+            speed_law: PRESET_LAW,
+        },
+    )?;
     let pins = pins(m, k.order, man)?;
     let p = k.plan;
     Ok(SlewSettings {
@@ -944,7 +975,14 @@ fn translation_spec(top: &Section) -> Result<TranslationSpec, SpecError> {
             "does not apply to model = \"translation\": pin the boundary accelerations with boundary.a0 and boundary.af",
         ));
     }
-    let k = planner_keys(&m, TRANSLATION_MAX_ORDER)?;
+    let k = planner_keys(
+        &m,
+        TRANSLATION_MAX_ORDER,
+        NearOptimal {
+            order: 7,
+            speed_law: PRESET_LAW,
+        },
+    )?;
     let problem = TransferProblem::new(&transfer, k.order).map_err(|e| err("method.order", e))?;
     let mut plan = k.plan;
     for (key, at_end) in [("a0", false), ("af", true)] {
@@ -1043,6 +1081,29 @@ feasibility = "points"
         // fewer starts than the default polish: every start is polished
         let two = settings(&GOOD.replace("points = 50", "points = 50\nstarts = 2"));
         assert_eq!((two.starts, two.polish), (2, 2));
+        // the near-optimal preset picks order and law; explicit keys override it
+        let near = |edit: &dyn Fn(&str) -> String| {
+            let set = settings(&edit(
+                &GOOD.replace("points = 50", "points = 50\npreset = \"near-optimal\""),
+            ));
+            (set.order, set.speed_law)
+        };
+        let strip = |t: &str| {
+            t.replace("order = 7\n", "")
+                .replace("speed_law = \"eq36\"\n", "")
+        };
+        assert_eq!(near(&|t| strip(t)), (9, PRESET_LAW));
+        assert_eq!(
+            near(&|t| t.replace("speed_law = \"eq36\"\n", "")),
+            (7, PRESET_LAW)
+        );
+        assert_eq!(
+            near(&|t| strip(t).replace("preset", "order = 11\npreset")),
+            (11, PRESET_LAW)
+        );
+        assert_eq!(near(&|t| t.to_string()), (7, SpeedLawKind::Eq36));
+        let fast = settings(&strip(&GOOD).replace("points = 50", "points = 50\npreset = \"fast\""));
+        assert_eq!((fast.order, fast.speed_law), (5, SpeedLawKind::Eq20));
         // the richer laws and their sizes (defaults: degree 6; degree 3 on 8 pieces)
         let law = |to: &str| settings(&GOOD.replace("\"eq36\"", to)).speed_law;
         assert_eq!(law("\"bernstein\""), SpeedLawKind::Bernstein { degree: 6 });
@@ -1084,6 +1145,11 @@ feasibility = "points"
             ("order = 7", "order = 6", "method.order"),
             ("order = 7", "order = 51", "method.order"),
             ("\"eq36\"", "\"eq99\"", "method.speed_law"),
+            (
+                "points = 50",
+                "points = 50\npreset = \"slow\"",
+                "method.preset",
+            ),
             (
                 "\"eq36\"",
                 "\"bernstein\"\nlaw_degree = 13",
