@@ -272,11 +272,22 @@ impl FlatProblem for Move {
 
 /// Plan the move.
 pub fn plan_move(m: &Move, points: usize) -> Result<Plan, idvd::solvers::idvd::PlanError> {
+    plan_move_with_law(m, points, PlanSettings::default().speed_law)
+}
+
+/// Plan the move under a given speed law (a B-spline law's third derivative enters the
+/// snap, hence the torques).
+pub fn plan_move_with_law(
+    m: &Move,
+    points: usize,
+    speed_law: idvd::core::SpeedLawKind,
+) -> Result<Plan, idvd::solvers::idvd::PlanError> {
     plan(
         m,
         &PlanSettings {
             points,
             starts: 2,
+            speed_law,
             ..PlanSettings::default()
         },
     )

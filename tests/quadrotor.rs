@@ -5,7 +5,8 @@
 #[allow(dead_code)]
 mod quadrotor;
 
-use quadrotor::{example_move, fly, plan_move, rotate, time_jet};
+use idvd::core::SpeedLawKind;
+use quadrotor::{example_move, fly, plan_move, plan_move_with_law, rotate, time_jet};
 
 #[test]
 fn the_quadrotor_plans_and_flies_to_its_end_state() {
@@ -52,4 +53,33 @@ fn the_quadrotor_plans_and_flies_to_its_end_state() {
             );
         }
     }
+}
+
+/// Under a cubic B-spline speed law (whose third derivative is not zero: the snap, and with
+/// it the torques, depend on it) the quadrotor still flies to its end state, no later than
+/// under the free quadratic it starts from.
+#[test]
+fn the_quadrotor_flies_under_a_b_spline_law() {
+    let m = example_move();
+    let quadratic = plan_move_with_law(&m, 30, SpeedLawKind::Eq36).unwrap();
+    let law = SpeedLawKind::BSpline {
+        degree: 3,
+        pieces: 4,
+    };
+    let p = plan_move_with_law(&m, 30, law).unwrap();
+    assert!(p.status.is_converged(), "{:?}", p.status);
+    assert!(p.dense_violation <= 1e-7, "{}", p.dense_violation);
+    assert!(
+        p.tf <= quadratic.tf * (1.0 + 1e-9),
+        "{} > {}",
+        p.tf,
+        quadratic.tf
+    );
+    let x = fly(&m, &p).unwrap();
+    for i in 0..3 {
+        assert!((x[i] - m.end[i]).abs() <= 1e-5, "position {i}: {}", x[i]);
+        assert!(x[3 + i].abs() <= 1e-6, "velocity {i}: {}", x[3 + i]);
+        assert!(x[10 + i].abs() <= 1e-6, "rate {i}: {}", x[10 + i]);
+    }
+    eprintln!("t_f {} (quadratic {})", p.tf, quadratic.tf);
 }
