@@ -1102,7 +1102,7 @@ feasibility = "points"
             (11, PRESET_LAW)
         );
         assert_eq!(near(&|t| t.to_string()), (7, SpeedLawKind::Eq36));
-        let fast = settings(&strip(&GOOD).replace("points = 50", "points = 50\npreset = \"fast\""));
+        let fast = settings(&strip(GOOD).replace("points = 50", "points = 50\npreset = \"fast\""));
         assert_eq!((fast.order, fast.speed_law), (5, SpeedLawKind::Eq20));
         // the richer laws and their sizes (defaults: degree 6; degree 3 on 8 pieces)
         let law = |to: &str| settings(&GOOD.replace("\"eq36\"", to)).speed_law;
