@@ -307,6 +307,7 @@ pub enum SpeedLawKind {
     /// A B-spline of degree `degree` (2 or 3: C^1 or C^2) on `pieces` uniform pieces with a
     /// clamped knot vector, `pieces + degree` control points kept `p_i > 0` (the first and
     /// last are `lambda(0)` and `lambda(1)`).
+    #[serde(rename = "bspline")]
     BSpline {
         /// Polynomial degree of each piece.
         degree: usize,
@@ -576,6 +577,30 @@ mod tests {
                 && (qb.c1 - q.c1).abs() < 1e-14
                 && (qb.c2 - q.c2).abs() < 1e-14
         );
+    }
+
+    #[test]
+    fn serde_names_are_the_law_names() {
+        for k in [
+            SpeedLawKind::Eq20,
+            SpeedLawKind::Eq36,
+            SpeedLawKind::Eq20Cone,
+            SpeedLawKind::Bernstein { degree: 6 },
+            SpeedLawKind::BSpline {
+                degree: 3,
+                pieces: 8,
+            },
+        ] {
+            let v = serde_json::to_value(k).unwrap();
+            let tag = match &v {
+                serde_json::Value::String(s) => s.clone(),
+                serde_json::Value::Object(m) => m.keys().next().unwrap().clone(),
+                other => panic!("{other}"),
+            };
+            assert_eq!(tag, k.name());
+            let back: SpeedLawKind = serde_json::from_value(v).unwrap();
+            assert_eq!(back, k);
+        }
     }
 
     #[test]
