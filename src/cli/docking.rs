@@ -5,8 +5,8 @@ use super::solve::{
     failed, median, timed, Check, DockingReport, LawSummary, Outcome, Rows, SolveOptions, Summary,
 };
 use super::spec::{
-    body, inertia, mass_and_force, planner_keys, reference_settings_with, NearOptimal, PsDefaults,
-    MAX_MEAN_MOTION, MAX_RATE, PRESET_LAW, TIME_SCALE,
+    body, check_law_size, inertia, mass_and_force, planner_keys, reference_settings_with,
+    NearOptimal, PsDefaults, MAX_MEAN_MOTION, MAX_RATE, PRESET_LAW, TIME_SCALE,
 };
 use super::CliError;
 use attitude::Quat;
@@ -278,6 +278,13 @@ pub fn docking_spec(top: &Section) -> Result<DockingSpec, SpecError> {
             order: 7,
             speed_law: PRESET_LAW,
         },
+    )?;
+    // (attitude and position derivatives at both ends, and the port mode's free end)
+    check_law_size(
+        &m,
+        k.order,
+        12 * ((k.order - 1) / 2 - 1) + 6,
+        k.plan.speed_law,
     )?;
     let problem =
         DockingProblem::new(&docking, k.order, 1.0).map_err(|e| err("method.order", e))?;

@@ -6,8 +6,8 @@ use super::reader::{err, parse_toml, short, short_list, Section, SpecError, Vect
 use attitude::slew::{Feasibility, Maneuver, Pin, SlewSettings, MAX_ORDER};
 use attitude::time_optimal::ReferenceSettings;
 use attitude::{AttitudeError, RigidBody, TorqueBounds};
-use flatness_core::SpeedLawKind;
-use solvers::idvd::{Objective, PlanSettings};
+use flatness_core::{SpeedLaw, SpeedLawKind};
+use solvers::idvd::{Objective, PlanSettings, MAX_FREE};
 use translation::{Dynamics, KeepOut, Transfer, TransferProblem, TransferSettings};
 
 /// Largest number of evaluation points (`method.points`).
@@ -413,6 +413,34 @@ pub(super) struct NearOptimal {
     pub(super) speed_law: SpeedLawKind,
 }
 
+/// Refuse a Bernstein or B-spline law whose parameters, with the model's boundary block of
+/// `block` entries at the chosen order, exceed the planner's [`MAX_FREE`] free variables
+/// (the key at fault is the law's size).
+pub(super) fn check_law_size(
+    m: &Section,
+    order: usize,
+    block: usize,
+    law: SpeedLawKind,
+) -> Result<(), SpecError> {
+    let key = match law {
+        SpeedLawKind::Bernstein { .. } => "law_degree",
+        SpeedLawKind::BSpline { .. } => "law_pieces",
+        _ => return Ok(()),
+    };
+    let total = block + law.n_params();
+    if total > MAX_FREE {
+        return Err(err(
+            &m.key(key),
+            format!(
+                "order {order} varies {block} boundary derivatives; with the law's {} parameters \
+                 that is {total} free variables, at most {MAX_FREE}: a smaller law or a lower order",
+                law.n_params()
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// The cubic B-spline law on 8 pieces, the rich law of the presets.
 pub(super) const PRESET_LAW: SpeedLawKind = SpeedLawKind::BSpline {
     degree: 3,
@@ -599,6 +627,8 @@ fn slew_settings(m: &Section, man: &Maneuver) -> Result<SlewSettings, SpecError>
             speed_law: PRESET_LAW,
         },
     )?;
+    // (the slew varies the body-rate derivatives 1..k-1 at both ends, order 2k + 1)
+    check_law_size(m, k.order, 6 * ((k.order - 1) / 2 - 1), k.plan.speed_law)?;
     let pins = pins(m, k.order, man)?;
     let p = k.plan;
     Ok(SlewSettings {
@@ -983,6 +1013,8 @@ fn translation_spec(top: &Section) -> Result<TranslationSpec, SpecError> {
             speed_law: PRESET_LAW,
         },
     )?;
+    // (the position's derivatives 2..k at both ends, order 2k + 1)
+    check_law_size(&m, k.order, 6 * ((k.order - 1) / 2 - 1), k.plan.speed_law)?;
     let problem = TransferProblem::new(&transfer, k.order).map_err(|e| err("method.order", e))?;
     let mut plan = k.plan;
     for (key, at_end) in [("a0", false), ("af", true)] {
@@ -1187,6 +1219,11 @@ feasibility = "points"
             ),
             ("\"eq36\"", "\"eq36\"\nlaw_degree = 3", "method.law_degree"),
             ("\"eq36\"", "\"eq20\"\nlaw_pieces = 3", "method.law_pieces"),
+            (
+                "order = 7\npoints = 50\nspeed_law = \"eq36\"",
+                "order = 13\npoints = 50\nspeed_law = \"bspline\"\nlaw_pieces = 32",
+                "method.law_pieces",
+            ),
             ("points = 50", "points = 50\npolish = 0", "method.polish"),
         ];
         for (from, to, key) in cases {
