@@ -5,9 +5,10 @@
 //! its target (forward integration) and the median of three solve times.
 //!
 //! `cargo run --release --example speed_law_study`
-use idvd::attitude::slew::{solve as solve_slew, Maneuver, SlewSettings};
-use idvd::attitude::{Quat, RigidBody, TorqueBounds};
+use idvd::attitude::slew::{solve as solve_slew, SlewSettings};
+use idvd::attitude::Quat;
 use idvd::core::{SpeedLaw, SpeedLawKind};
+use idvd::paper::PAPER;
 use idvd::solvers::idvd::PlanSettings;
 use idvd::translation::docking::{self, default_plan, Docking, DockingMode, DockingSettings};
 use idvd::translation::{solve as solve_transfer, Dynamics, Transfer, TransferSettings};
@@ -101,14 +102,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             Ok((r.tf, r.status.is_converged() && r.verify()?.passed))
         }),
     )?;
-    let slew = Maneuver::new(
-        RigidBody::principal([1.0, 1.0, 1.0])?,
-        TorqueBounds::symmetric([1.0; 3])?,
-        [0.0, 0.0, 0.0, 1.0],
-        [0.0, 0.0, 1.0, 0.0],
-        [0.0; 3],
-        [0.0; 3],
-    )?;
+    // Table 2 of the paper
+    let slew = PAPER[0].maneuver();
     for order in [5, 7, 9] {
         let m = slew.clone();
         table(

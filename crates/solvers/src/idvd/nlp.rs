@@ -162,7 +162,21 @@ pub(crate) struct DecisionCurves<'m, M: FlatProblem> {
 impl<'m, M: FlatProblem> DecisionCurves<'m, M> {
     /// The curves of a full decision vector.
     pub fn new(model: &'m M, layout: &Layout, full: &[f64]) -> Result<Self, CoreError> {
-        let q = layout.law().profile(layout.law_params(full));
+        Self::with_law(
+            model,
+            layout,
+            full,
+            layout.law().profile(layout.law_params(full)),
+        )
+    }
+
+    /// The curves of a full decision vector whose speed law `q` is already evaluated.
+    pub fn with_law(
+        model: &'m M,
+        layout: &Layout,
+        full: &[f64],
+        q: SpeedProfile<f64>,
+    ) -> Result<Self, CoreError> {
         let curves = model.curves(layout.boundary(full), &q)?;
         Ok(Self { model, curves, q })
     }
@@ -809,8 +823,10 @@ impl<D: Derivatives> Nlp for IdvdNlp<'_, D> {
         if q.min_on_unit().0 <= 0.0 {
             return Err(SolverError::Invalid("speed law not positive".into()));
         }
+        let tf = q.final_time();
         let d = self.d;
-        let profile = DecisionCurves::new(d.model(), self.layout, &full).map_err(Self::invalid)?;
+        let profile =
+            DecisionCurves::with_law(d.model(), self.layout, &full, q).map_err(Self::invalid)?;
         for j in 0..self.taus.len() {
             profile
                 .slacks_at(
@@ -828,7 +844,6 @@ impl<D: Derivatives> Nlp for IdvdNlp<'_, D> {
             }
             self.moving_cache = Some((x.to_vec(), minima.iter().map(|m| m.0).collect()));
         }
-        let tf = q.final_time();
         if let Objective::Effort { tf: target } = self.objective {
             c_eq[0] = tf / target - 1.0;
         }

@@ -606,7 +606,7 @@ fn run_law<D: Derivatives>(d: &D, s: &PlanSettings) -> Result<Plan, PlanError> {
         Some(c) => c,
         None => dense_check(model, &profile, grid())?,
     };
-    let tf = layout.law().final_time(layout.law_params(&full));
+    let tf = profile.law().final_time();
     let decision = layout.to_user(&full);
     // converged only where the bounds are met as asked: in the continuous mode, on the dense
     // check
